@@ -1,0 +1,1 @@
+"""Pure models (no PyBullet): vehicles, rigid-body dynamics, sensor, target motion."""

@@ -1,0 +1,55 @@
+"""The ``uavsim`` command: a thin argparse layer over library functions.
+
+Each sub-command lives in its own module exposing ``configure_parser(parser)`` and
+``run_command(args) -> int``; this file only wires them together and turns user errors
+into one-line messages with exit status 2 (never a traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from uavsim.errors import UavsimError
+
+#: (command, module, one-line help). ``bench`` has its own sub-commands.
+COMMANDS: tuple[tuple[str, str, str], ...] = (
+    ("bench", "uavsim.bench", "time the planner or the physics (prints medians)"),
+)
+
+EXIT_USAGE = 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the top-level parser with every registered sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="uavsim",
+        description="Headless physics-based simulator of reconnaissance UAVs.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, module_name, help_text in COMMANDS:
+        module = importlib.import_module(module_name)
+        cmd_parser = sub.add_parser(name, help=help_text, description=help_text)
+        module.configure_parser(cmd_parser)
+        cmd_parser.set_defaults(_run=module.run_command)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``uavsim`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except UavsimError as exc:
+        print(f"uavsim: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("uavsim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
