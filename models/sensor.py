@@ -1,0 +1,309 @@
+"""Altitude-dependent Gaussian ground sensor (SPEC.md, "The sensor"; paper Section 6.2).
+
+A nadir camera with field of view ``fov`` at altitude ``h`` above the ground sees a disc
+of radius ``r(h) = h tan(fov/2)``, optionally capped by ``max_radius_m``. It yields soft
+scores per cell of the evidence map:
+
+- negative score of a visible cell at ground distance ``d`` from the nadir point,
+  ``s_f = mF_max(h) exp(-d^2 / (2 sigma^2))`` with ``sigma = r(h)``;
+- positive score of the cells within ``3 sigma_pos(h)`` of a target's position estimate,
+  ``s_t = mT_max(h) exp(-d_e^2 / (2 sigma^2)) exp(-|cell - estimate|^2 / (2 sigma_pos^2))``
+  (``d_e``: ground distance of the estimate from nadir), with ``s_f = 0`` there.
+
+``mT_max = mt_factor q(h)`` and ``mF_max = mf_factor q(h)`` where ``q(h)`` is the
+Johnson-criteria target transfer probability function (TTPF) of the number of pixels
+across a target, ``n(h) = target_size / GSD(h)``:
+``q = (n/n50)^E / (1 + (n/n50)^E)``, ``E = 2.7 + 0.7 n/n50``. The TTPF form and the
+exponent are those of the US Army NVESD models (Vollmerhausen and Driggers, "Analysis of
+Sampled Imaging Systems", SPIE 2000); the default ``n50 = 8`` pixels is Johnson's
+recognition criterion of 4 line pairs. With the defaults (1920 pixels across a 90 deg
+field of view, 2.5 m targets) ``q(100 m) = 0.995``, ``q(200 m) = 0.82``,
+``q(300 m) = 0.5``, ``q(400 m) = 0.28``.
+
+Pure numpy; no PyBullet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.grid import Grid, Window
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Parameters of the nadir camera and its score model.
+
+    Attributes
+    ----------
+    fov_deg : float
+        Full field of view [deg], in (0, 180).
+    max_radius_m : float or None
+        Cap on the footprint's ground radius [m]; ``None`` for no cap.
+    pixels : int
+        Pixels across the field of view [-].
+    target_size_m : float
+        Critical dimension of a target [m].
+    n50_pixels : float
+        Pixels across a target for a 50 % task probability [-].
+    mt_factor : float
+        Maximum positive score at perfect image quality [-] (paper: 0.7).
+    mf_factor : float
+        Maximum negative score at perfect image quality [-] (paper: 0.3).
+    sigma_pos_ref_m : float
+        Standard deviation of the position estimate at the reference altitude [m].
+    sigma_pos_ref_altitude_m : float
+        Reference altitude of ``sigma_pos_ref_m`` [m]; the deviation grows linearly
+        with altitude (it scales with the ground sample distance).
+    false_detection_rate : float
+        Expected false detections per observation [1/tick]; 0 means none.
+    """
+
+    fov_deg: float = 90.0
+    max_radius_m: float | None = None
+    pixels: int = 1920
+    target_size_m: float = 2.5
+    n50_pixels: float = 8.0
+    mt_factor: float = 0.7
+    mf_factor: float = 0.3
+    sigma_pos_ref_m: float = 1.0
+    sigma_pos_ref_altitude_m: float = 100.0
+    false_detection_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.fov_deg < 180.0:
+            raise ValueError(f"fov_deg: must be in (0, 180), got {self.fov_deg!r}")
+        if self.max_radius_m is not None and not self.max_radius_m > 0:
+            raise ValueError(f"max_radius_m: must be > 0 or None, got {self.max_radius_m!r}")
+        if not self.pixels >= 1:
+            raise ValueError(f"pixels: must be >= 1, got {self.pixels!r}")
+        for name in ("target_size_m", "n50_pixels", "sigma_pos_ref_m", "sigma_pos_ref_altitude_m"):
+            value = getattr(self, name)
+            if not (value > 0 and math.isfinite(value)):
+                raise ValueError(f"{name}: must be a positive finite number, got {value!r}")
+        for name in ("mt_factor", "mf_factor"):
+            value = getattr(self, name)
+            if not 0.0 <= value < 1.0:
+                raise ValueError(f"{name}: must be in [0, 1), got {value!r}")
+        if not self.false_detection_rate >= 0:
+            raise ValueError(
+                f"false_detection_rate: must be >= 0, got {self.false_detection_rate!r}"
+            )
+
+    @property
+    def half_fov_rad(self) -> float:
+        """Half the field of view [rad]."""
+        return math.radians(self.fov_deg) / 2.0
+
+
+def _check_altitude(altitude_m: float) -> float:
+    h = float(altitude_m)
+    if not (h > 0 and math.isfinite(h)):
+        raise ValueError(f"altitude_m: must be a positive finite number, got {altitude_m!r}")
+    return h
+
+
+def footprint_radius(altitude_m: float, params: SensorParams) -> float:
+    """Ground radius of the footprint ``r(h) = h tan(fov/2)``, capped [m]."""
+    h = _check_altitude(altitude_m)
+    # Rounded to a nanometre so that tan(45 deg) = 0.9999999999999999 does not shave
+    # the cells at exactly the nominal radius off the footprint.
+    radius = round(h * math.tan(params.half_fov_rad), 9)
+    if params.max_radius_m is not None:
+        radius = min(radius, params.max_radius_m)
+    return radius
+
+
+def ground_sample_distance(altitude_m: float, params: SensorParams) -> float:
+    """Ground sample distance ``GSD(h) = 2 h tan(fov/2) / pixels`` [m/pixel]."""
+    h = _check_altitude(altitude_m)
+    return 2.0 * h * math.tan(params.half_fov_rad) / params.pixels
+
+
+def image_quality(altitude_m: float, params: SensorParams) -> float:
+    """Johnson TTPF image-quality factor ``q(h)`` in [0, 1] (falls with altitude)."""
+    n = params.target_size_m / ground_sample_distance(altitude_m, params)
+    ratio = n / params.n50_pixels
+    exponent = 2.7 + 0.7 * ratio
+    # ratio**E overflows for very low altitudes; q is 1 to double precision there.
+    log_term = exponent * math.log(ratio)
+    if log_term > 700.0:
+        return 1.0
+    power = math.exp(log_term)
+    return power / (1.0 + power)
+
+
+def max_scores(altitude_m: float, params: SensorParams) -> tuple[float, float]:
+    """``(mT_max(h), mF_max(h))``: the peak positive and negative scores [-]."""
+    q = image_quality(altitude_m, params)
+    return params.mt_factor * q, params.mf_factor * q
+
+
+def position_sigma(altitude_m: float, params: SensorParams) -> float:
+    """Standard deviation of a target position estimate ``sigma_pos(h)`` [m]."""
+    h = _check_altitude(altitude_m)
+    return params.sigma_pos_ref_m * h / params.sigma_pos_ref_altitude_m
+
+
+@dataclass(frozen=True)
+class ScoreWindow:
+    """The soft observation of one sensor at one tick, on a block of the grid.
+
+    Attributes
+    ----------
+    window : Window
+        Block of the grid the arrays cover.
+    s_t : ndarray, shape window.shape
+        Positive scores in [0, 1).
+    s_f : ndarray, shape window.shape
+        Negative scores in [0, 1); zero wherever ``s_t > 0``.
+    observed : ndarray of bool, shape window.shape
+        Cells the sensor observed this tick (inside the footprint and visible, or
+        given a positive score). The generative process updates only these cells.
+    footprint : ndarray of bool, shape window.shape
+        Cells whose centre lies inside the footprint disc, visible or not.
+    nadir_xy : ndarray, shape (2,)
+        Nadir point [m].
+    radius_m : float
+        Footprint radius [m].
+    positive_windows : tuple of Window
+        Grid blocks holding the positive patches (one per detection), for callers that
+        treat the few positive cells separately.
+    """
+
+    window: Window
+    s_t: np.ndarray
+    s_f: np.ndarray
+    observed: np.ndarray
+    footprint: np.ndarray
+    nadir_xy: np.ndarray
+    radius_m: float
+    positive_windows: tuple[Window, ...] = ()
+
+
+def _union(a: Window, b: Window) -> Window:
+    if a.is_empty:
+        return b
+    if b.is_empty:
+        return a
+    return Window(min(a.i0, b.i0), max(a.i1, b.i1), min(a.j0, b.j0), max(a.j1, b.j1))
+
+
+def observation_scores(
+    grid: Grid,
+    params: SensorParams,
+    nadir_xy: np.ndarray | tuple[float, float],
+    altitude_m: float,
+    estimates_xy: np.ndarray | None = None,
+    visible: np.ndarray | None = None,
+) -> ScoreWindow:
+    """Score arrays of one observation from nadir point ``nadir_xy`` at ``altitude_m``.
+
+    Parameters
+    ----------
+    grid : Grid
+        The map grid.
+    params : SensorParams
+        Sensor parameters.
+    nadir_xy : array_like, shape (2,)
+        Ground point below the camera [m].
+    altitude_m : float
+        Camera height above the ground [m], ``> 0``.
+    estimates_xy : ndarray, shape (k, 2), optional
+        Position estimates of the detected targets [m].
+    visible : ndarray of bool, shape grid.window(nadir_xy, r).shape, optional
+        Cells of the footprint window that the camera sees (not hidden by occluders);
+        ``None`` means all visible.
+
+    Returns
+    -------
+    ScoreWindow
+        Covers the footprint window, grown to hold every positive patch. Cells within
+        ``max(3 sigma_pos, half a cell diagonal)`` of an estimate get a positive score
+        (the second bound makes sure the estimate's own cell always does); the spread
+        used in the score is ``max(sigma_pos(h), cell / 2)``.
+
+    Raises
+    ------
+    ValueError
+        On a bad altitude or arrays of the wrong shape (the message names the argument).
+    """
+    nadir = np.asarray(nadir_xy, dtype=float).reshape(-1)
+    if nadir.shape != (2,) or not np.all(np.isfinite(nadir)):
+        raise ValueError(f"nadir_xy: expected 2 finite numbers, got {nadir_xy!r}")
+    radius = footprint_radius(altitude_m, params)
+    mt_max, mf_max = max_scores(altitude_m, params)
+    sigma = radius
+    # A spread narrower than half a cell would score an estimate that falls between
+    # cell centres far below mT_max, so the score's spread never goes below that.
+    sigma_pos = max(position_sigma(altitude_m, params), 0.5 * grid.cell_m)
+    foot_win = grid.window(nadir, radius)
+
+    if estimates_xy is None:
+        estimates = np.zeros((0, 2))
+    else:
+        estimates = np.asarray(estimates_xy, dtype=float)
+        if estimates.ndim != 2 or estimates.shape[1] != 2:
+            raise ValueError(f"estimates_xy: expected shape (k, 2), got {estimates.shape}")
+    if visible is not None:
+        visible = np.asarray(visible, dtype=bool)
+        if visible.shape != foot_win.shape:
+            raise ValueError(
+                f"visible: expected shape {foot_win.shape} (the footprint window), "
+                f"got {visible.shape}"
+            )
+
+    patch_radius = max(3.0 * sigma_pos, grid.cell_m * math.sqrt(0.5))
+    patches = [grid.window(est, patch_radius) for est in estimates]
+    win = foot_win
+    for patch in patches:
+        win = _union(win, patch)
+
+    dx, dy = grid.window_offsets(nadir, win)
+    inv_two_sigma2 = 1.0 / (2.0 * sigma * sigma)
+    gx = np.exp(-(dx * dx) * inv_two_sigma2)
+    gy = np.exp(-(dy * dy) * inv_two_sigma2)
+    footprint = (dy[:, None] ** 2 + dx[None, :] ** 2) <= radius * radius
+    seen = footprint.copy()
+    if visible is not None and not foot_win.is_empty:
+        oi, oj = foot_win.i0 - win.i0, foot_win.j0 - win.j0
+        sub = seen[oi : oi + foot_win.shape[0], oj : oj + foot_win.shape[1]]
+        sub &= visible
+    s_f = np.where(seen, mf_max * (gy[:, None] * gx[None, :]), 0.0)
+    s_t = np.zeros(win.shape)
+
+    inv_two_sp2 = 1.0 / (2.0 * sigma_pos * sigma_pos)
+    for est, patch in zip(estimates, patches, strict=True):
+        if patch.is_empty:
+            continue
+        d_e2 = float(np.sum((est - nadir) ** 2))
+        peak = mt_max * math.exp(-d_e2 * inv_two_sigma2)
+        px, py = grid.window_offsets(est, patch)
+        near = (py[:, None] ** 2 + px[None, :] ** 2) <= patch_radius * patch_radius
+        values = np.where(
+            near,
+            peak
+            * np.exp(-(py[:, None] ** 2) * inv_two_sp2)
+            * np.exp(-(px[None, :] ** 2) * inv_two_sp2),
+            0.0,
+        )
+        rows = slice(patch.i0 - win.i0, patch.i1 - win.i0)
+        cols = slice(patch.j0 - win.j0, patch.j1 - win.j0)
+        # Two overlapping detections: keep the stronger score (one target per cell).
+        np.maximum(s_t[rows, cols], values, out=s_t[rows, cols])
+    positive = s_t > 0.0
+    s_f[positive] = 0.0
+    observed = seen | positive
+    return ScoreWindow(
+        window=win,
+        s_t=s_t,
+        s_f=s_f,
+        observed=observed,
+        footprint=footprint,
+        nadir_xy=nadir,
+        radius_m=radius,
+        positive_windows=tuple(p for p in patches if not p.is_empty),
+    )

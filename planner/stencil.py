@@ -1,0 +1,195 @@
+"""Neighbourhoods of the evidence-map grid (SPEC.md, "Frames and grid").
+
+The diffusion of eq. (12)-(13) runs over a cell and its in-map neighbours, with ``N``
+the number of in-map neighbours of the cell itself. Interior cells (all but the outer
+ring) share one ``N`` (8 on a square grid, 6 on the odd-r hex grid) and are computed
+with shifted slices; the outer ring, whose cells have fewer neighbours, is computed by
+gathering its neighbours through a precomputed index table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+#: Neighbour offsets ``(di, dj)`` for a square grid (8-neighbourhood).
+SQUARE_OFFSETS: tuple[tuple[int, int], ...] = (
+    (-1, -1),
+    (-1, 0),
+    (-1, 1),
+    (0, -1),
+    (0, 1),
+    (1, -1),
+    (1, 0),
+    (1, 1),
+)
+#: Odd-r hex offsets for even rows and for odd rows.
+HEX_EVEN_OFFSETS: tuple[tuple[int, int], ...] = (
+    (0, -1),
+    (0, 1),
+    (-1, -1),
+    (-1, 0),
+    (1, -1),
+    (1, 0),
+)
+HEX_ODD_OFFSETS: tuple[tuple[int, int], ...] = ((0, -1), (0, 1), (-1, 0), (-1, 1), (1, 0), (1, 1))
+
+
+def neighbour_offsets(topology: str, row: int) -> tuple[tuple[int, int], ...]:
+    """Offsets of the neighbours of a cell in row ``row`` for ``topology``."""
+    if topology == "square":
+        return SQUARE_OFFSETS
+    return HEX_EVEN_OFFSETS if row % 2 == 0 else HEX_ODD_OFFSETS
+
+
+@dataclass(frozen=True, eq=False)
+class Stencil:
+    """Precomputed neighbourhood tables of one grid shape and topology.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        ``(rows, cols)``.
+    topology : str
+        ``"square"`` or ``"hex"``.
+    n_neighbours : ndarray of int, shape (rows, cols)
+        In-map neighbour count ``N`` of each cell.
+    n_interior : int
+        ``N`` of the interior cells (8 or 6).
+    ring_flat : ndarray of int, shape (n_ring,)
+        Flat indices of the outer-ring cells.
+    ring_members : ndarray of int, shape (n_ring, K)
+        Flat indices of each ring cell's neighbourhood (itself first); unused entries
+        repeat the cell's own index and are masked out by ``ring_valid``.
+    ring_valid : ndarray of bool, shape (n_ring, K)
+        Which entries of ``ring_members`` are real in-map members.
+    ring_weight : ndarray, shape (n_ring,)
+        ``1 / (N + 1)`` of each ring cell.
+    """
+
+    shape: tuple[int, int]
+    topology: str
+    n_neighbours: np.ndarray
+    n_interior: int
+    ring_flat: np.ndarray
+    ring_members: np.ndarray
+    ring_valid: np.ndarray
+    ring_weight: np.ndarray
+
+    @property
+    def has_interior(self) -> bool:
+        """True when the grid has cells off the outer ring (at least 3 x 3)."""
+        return self.shape[0] >= 3 and self.shape[1] >= 3
+
+
+@lru_cache(maxsize=16)
+def get_stencil(shape: tuple[int, int], topology: str) -> Stencil:
+    """Build (and cache) the stencil of a grid shape and topology."""
+    rows, cols = shape
+    k = 9 if topology == "square" else 7
+    n_interior = k - 1
+    counts = np.zeros(shape, dtype=np.int64)
+    for i in range(rows):
+        for di, dj in neighbour_offsets(topology, i):
+            ii = i + di
+            if not 0 <= ii < rows:
+                continue
+            j0, j1 = max(0, -dj), min(cols, cols - dj)
+            counts[i, j0:j1] += 1
+    ring = np.ones(shape, dtype=bool)
+    if rows >= 3 and cols >= 3:
+        ring[1:-1, 1:-1] = False
+    ring_i, ring_j = np.nonzero(ring)
+    n_ring = ring_i.size
+    members = np.empty((n_ring, k), dtype=np.int64)
+    valid = np.zeros((n_ring, k), dtype=bool)
+    for r, (i, j) in enumerate(zip(ring_i.tolist(), ring_j.tolist(), strict=True)):
+        own = i * cols + j
+        members[r, :] = own
+        valid[r, 0] = True
+        for slot, (di, dj) in enumerate(neighbour_offsets(topology, i), start=1):
+            ii, jj = i + di, j + dj
+            if 0 <= ii < rows and 0 <= jj < cols:
+                members[r, slot] = ii * cols + jj
+                valid[r, slot] = True
+    weight = 1.0 / (counts[ring_i, ring_j] + 1.0)
+    for arr in (counts, members, valid, weight):
+        arr.setflags(write=False)
+    flat = (ring_i * cols + ring_j).astype(np.int64)
+    flat.setflags(write=False)
+    return Stencil(
+        shape=(rows, cols),
+        topology=topology,
+        n_neighbours=counts,
+        n_interior=n_interior,
+        ring_flat=flat,
+        ring_members=members,
+        ring_valid=valid,
+        ring_weight=weight,
+    )
+
+
+def interior_product(b: np.ndarray, topology: str, out: np.ndarray) -> np.ndarray:
+    """Product of ``b`` over each interior cell's neighbourhood (itself included).
+
+    Parameters
+    ----------
+    b : ndarray, shape (rows, cols)
+        Factors per cell.
+    topology : str
+        ``"square"`` or ``"hex"``.
+    out : ndarray, shape (rows - 2, cols - 2)
+        Receives the products of the interior cells.
+    """
+    if topology == "square":
+        # Separable: 3-wide row products, then 3-high column products.
+        rowprod = b[:, :-2] * b[:, 1:-1]
+        rowprod *= b[:, 2:]
+        np.multiply(rowprod[:-2], rowprod[1:-1], out=out)
+        out *= rowprod[2:]
+        return out
+    centre = b[1:-1, 1:-1]
+    np.multiply(centre, b[1:-1, :-2], out=out)
+    out *= b[1:-1, 2:]
+    # Interior row r of ``out`` is grid row i = r + 1: even grid rows (odd r) reach
+    # columns j-1, j above and below, odd grid rows (even r) reach columns j, j+1.
+    for r0, col_shift in ((1, 0), (0, 1)):
+        rows_out = out[r0::2]
+        n = rows_out.shape[0]
+        up = b[r0 : r0 + 2 * n : 2]
+        down = b[r0 + 2 : r0 + 2 + 2 * n : 2]
+        cols = b.shape[1] - 2
+        rows_out *= up[:, col_shift : col_shift + cols]
+        rows_out *= up[:, col_shift + 1 : col_shift + 1 + cols]
+        rows_out *= down[:, col_shift : col_shift + cols]
+        rows_out *= down[:, col_shift + 1 : col_shift + 1 + cols]
+    return out
+
+
+def interior_sum(a: np.ndarray, topology: str, out: np.ndarray) -> np.ndarray:
+    """Sum of ``a`` over each interior cell's neighbourhood (itself included).
+
+    Same layout as :func:`interior_product`. ``-inf`` entries propagate (no NaN as long
+    as ``a`` holds no ``+inf``).
+    """
+    if topology == "square":
+        rowsum = a[:, :-2] + a[:, 1:-1]
+        rowsum += a[:, 2:]
+        np.add(rowsum[:-2], rowsum[1:-1], out=out)
+        out += rowsum[2:]
+        return out
+    np.add(a[1:-1, 1:-1], a[1:-1, :-2], out=out)
+    out += a[1:-1, 2:]
+    for r0, col_shift in ((1, 0), (0, 1)):
+        rows_out = out[r0::2]
+        n = rows_out.shape[0]
+        up = a[r0 : r0 + 2 * n : 2]
+        down = a[r0 + 2 : r0 + 2 + 2 * n : 2]
+        cols = a.shape[1] - 2
+        rows_out += up[:, col_shift : col_shift + cols]
+        rows_out += up[:, col_shift + 1 : col_shift + 1 + cols]
+        rows_out += down[:, col_shift : col_shift + cols]
+        rows_out += down[:, col_shift + 1 : col_shift + 1 + cols]
+    return out

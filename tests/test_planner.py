@@ -1,0 +1,227 @@
+"""The stateful planner: one tick equals the public equations composed; waypoints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import planner
+from models.grid import Grid
+from models.sensor import ScoreWindow, SensorParams, observation_scores
+from planner import ActiveInferencePlanner, AgentObservation, Likelihood, PlannerParams
+
+SENSOR = SensorParams()
+
+
+def full(grid: Grid, sw: ScoreWindow, name: str) -> np.ndarray:
+    out = np.zeros(grid.shape, dtype=bool if name in ("observed", "footprint") else float)
+    out[sw.window.slices] = getattr(sw, name)
+    return out
+
+
+def reference_tick(m_t, m_f, prior, grid, sws, likelihood, topology="square"):
+    """SPEC steps 1-6 with the public functions, for one or more observations."""
+    m_t, m_f = planner.diffuse(m_t, m_f, topology)
+    neg_keep = np.ones(grid.shape)
+    pos_keep = np.ones(grid.shape)
+    observed = np.zeros(grid.shape, dtype=bool)
+    for sw in sws:
+        neg_keep *= 1 - full(grid, sw, "s_f")
+        pos_keep *= 1 - full(grid, sw, "s_t")
+        observed |= full(grid, sw, "observed")
+    s_t, s_f = 1 - pos_keep, 1 - neg_keep
+    m_t, m_f = planner.fuse_positive(m_t, m_f, s_t)
+    m_t, m_f = planner.fuse_negative(m_t, m_f, s_f)
+    q = planner.pignistic(m_t, m_f)
+    conflict = 1 - s_t * s_f
+    obs_t, obs_f = s_t * (1 - s_f) / conflict, s_f * (1 - s_t) / conflict
+    lik = 0.5 * (1 + obs_t - obs_f) if likelihood is Likelihood.PIGNISTIC else obs_t
+    post, p_obs = planner.bayes_update(prior, lik)
+    post = np.where(observed, post, prior)
+    f = np.where(observed, planner.free_energy(q, post, p_obs), np.inf)
+    return m_t, m_f, post, f, observed
+
+
+@pytest.mark.parametrize("likelihood", list(Likelihood))
+@pytest.mark.parametrize("with_target", [False, True])
+@pytest.mark.parametrize("topology", ["square", "hex"])
+def test_tick_equals_public_equations(likelihood, with_target, topology) -> None:
+    grid = Grid.from_extent(90.0, 70.0, 1.0)
+    pl = ActiveInferencePlanner(
+        grid, 1, PlannerParams(likelihood=likelihood, topology=topology, assumed_targets=2)
+    )
+    m_t, m_f = np.zeros(grid.shape), np.zeros(grid.shape)
+    prior = np.full(grid.shape, 2 / grid.shape[0] / grid.shape[1])
+    rng = np.random.default_rng(0)
+    path = [(30.0, 30.0), (33.0, 31.0), (36.0, 33.0), (40.0, 36.0), (44.0, 38.0), (47.0, 40.0)]
+    for x, y in path:
+        est = np.array([[38.0 + rng.normal(), 35.0 + rng.normal()]]) if with_target else None
+        sw = observation_scores(grid, SENSOR, (x, y), 25.0, est)
+        pl.tick([AgentObservation(np.array([x, y]), sw)])
+        m_t, m_f, prior, f, observed = reference_tick(
+            m_t, m_f, prior, grid, [sw], likelihood, topology
+        )
+        np.testing.assert_allclose(pl.m_t, m_t, rtol=1e-11, atol=1e-14)
+        np.testing.assert_allclose(pl.m_f, m_f, rtol=1e-11, atol=1e-14)
+        np.testing.assert_allclose(pl.posterior_t, prior, rtol=1e-10, atol=1e-300)
+        np.testing.assert_array_equal(pl.observed, observed)
+        fin = np.isfinite(f)
+        np.testing.assert_array_equal(np.isfinite(pl.free_energy), fin)
+        np.testing.assert_allclose(pl.free_energy[fin], f[fin], rtol=1e-9, atol=1e-9)
+    if with_target:
+        assert pl.m_t.max() > 0.3
+
+
+def test_posterior_outside_footprint_equals_prior_exactly() -> None:
+    grid = Grid.from_extent(100.0, 60.0, 1.0)
+    for likelihood in Likelihood:
+        pl = ActiveInferencePlanner(grid, 1, PlannerParams(likelihood=likelihood))
+        sw = observation_scores(grid, SENSOR, (25.0, 25.0), 15.0)
+        pl.tick([AgentObservation(np.array([25.0, 25.0]), sw)])
+        before = pl.posterior_t.copy()
+        sw2 = observation_scores(grid, SENSOR, (70.0, 30.0), 15.0)
+        pl.tick([AgentObservation(np.array([70.0, 30.0]), sw2)])
+        outside = ~full(grid, sw2, "observed")
+        np.testing.assert_array_equal(pl.posterior_t[outside], before[outside])
+        assert np.all(np.isinf(pl.free_energy[outside]))
+        assert np.all(np.isfinite(pl.free_energy[~outside]))
+        assert np.all(np.isnan(pl.kl[outside])) and np.all(np.isnan(pl.surprisal[outside]))
+
+
+def test_literal_likelihood_zeroes_negatively_observed_posterior() -> None:
+    grid = Grid.from_extent(60.0, 60.0, 1.0)
+    pl = ActiveInferencePlanner(grid, 1, PlannerParams(likelihood=Likelihood.LITERAL))
+    sw = observation_scores(grid, SENSOR, (30.0, 30.0), 10.0)
+    pl.tick([AgentObservation(np.array([30.0, 30.0]), sw)])
+    observed = full(grid, sw, "observed")
+    assert np.all(pl.posterior_t[observed] == 0.0)
+    assert np.all(pl.posterior_t[~observed] == pytest.approx(1 / 3600))
+
+
+def test_masses_and_probabilities_stay_valid_over_a_mission() -> None:
+    grid = Grid.from_extent(120.0, 80.0, 2.0)
+    pl = ActiveInferencePlanner(grid, 2, PlannerParams(min_separation_m=10))
+    rng = np.random.default_rng(3)
+    pos = np.array([[20.0, 20.0], [100.0, 60.0]])
+    for _ in range(40):
+        obs = []
+        for k in range(2):
+            est = rng.uniform([0, 0], [120, 80], size=(1, 2))
+            obs.append(
+                AgentObservation(
+                    pos[k].copy(), observation_scores(grid, SENSOR, pos[k], 20.0, est)
+                )
+            )
+        res = pl.tick(obs)
+        pos = pos + np.clip(res.waypoints - pos, -4, 4)
+        for arr in (pl.m_t, pl.m_f, pl.posterior_t, pl.q_t):
+            assert np.all(np.isfinite(arr)) and arr.min() >= 0 and arr.max() <= 1
+        assert np.max(pl.m_t + pl.m_f) <= 1 + 1e-9
+        assert np.all(np.isfinite(res.argmin_f))
+
+
+def test_waypoint_is_one_step_toward_the_argmin() -> None:
+    grid = Grid.from_extent(300.0, 300.0, 1.0)
+    pl = ActiveInferencePlanner(grid, 1)
+    pos = np.array([150.0, 150.0])
+    sw = observation_scores(grid, SENSOR, pos, 40.0, np.array([[170.0, 160.0]]))
+    res = pl.tick([AgentObservation(pos, sw)])
+    f = pl.free_energy
+    i, j = np.unravel_index(np.argmin(f), f.shape)
+    np.testing.assert_allclose(res.argmin_xy[0], grid.center_of(i, j))
+    assert res.argmin_f[0] == f[i, j]
+    step = res.waypoints[0] - pos
+    assert np.hypot(*step) == pytest.approx(20.0)  # half the 40 m sensor radius
+    direction = (res.argmin_xy[0] - pos) / np.hypot(*(res.argmin_xy[0] - pos))
+    np.testing.assert_allclose(step / 20.0, direction, atol=1e-12)
+    assert res.sources[0] is planner.WaypointSource.FREE_ENERGY
+
+
+def test_short_vector_keeps_previous_heading_and_clips_to_map() -> None:
+    grid = Grid.from_extent(100.0, 100.0, 1.0)
+    pl = ActiveInferencePlanner(grid, 1, PlannerParams(step_m=30.0))
+    pos = np.array([50.0, 50.0])
+    sw = observation_scores(grid, SENSOR, pos, 20.0, np.array([[60.0, 50.0]]))
+    first = pl.tick([AgentObservation(pos, sw)])
+    heading = (first.waypoints[0] - pos) / 30.0
+    # stand on the argmin cell's centre: the vector is shorter than half a cell
+    here = first.argmin_xy[0].copy()
+    pl._free_energy[:] = np.inf  # white-box: force the next argmin onto `here`
+    sw2 = observation_scores(grid, SENSOR, here, 0.2, None)
+    second = pl.tick([AgentObservation(here, sw2)])
+    if np.hypot(*(second.argmin_xy[0] - here)) < 0.5:
+        np.testing.assert_allclose(
+            second.waypoints[0], grid.clip_xy(here + 30.0 * heading), atol=1e-9
+        )
+    # a waypoint beyond the map edge is clipped onto the map
+    edge = np.array([99.0, 50.0])
+    pl2 = ActiveInferencePlanner(grid, 1, PlannerParams(step_m=30.0))
+    res = pl2.tick(
+        [
+            AgentObservation(
+                edge, observation_scores(grid, SENSOR, edge, 20.0, np.array([[99.4, 50.0]]))
+            )
+        ]
+    )
+    assert 0 <= res.waypoints[0, 0] <= 100 and 0 <= res.waypoints[0, 1] <= 100
+
+
+def test_preprogrammed_waypoints_come_first() -> None:
+    grid = Grid.from_extent(200.0, 200.0, 2.0)
+    route = [(20.0, 20.0), (180.0, 20.0)]
+    pl = ActiveInferencePlanner(grid, 1, PlannerParams(reach_radius_m=5.0), preprogrammed=[route])
+    pos = np.array([100.0, 100.0])
+    res = pl.tick([AgentObservation(pos, observation_scores(grid, SENSOR, pos, 30.0))])
+    np.testing.assert_allclose(res.waypoints[0], (20.0, 20.0))
+    assert res.sources[0] is planner.WaypointSource.PREPROGRAMMED
+    pos = np.array([21.0, 22.0])  # within reach of the first: on to the next
+    res = pl.tick([AgentObservation(pos, observation_scores(grid, SENSOR, pos, 30.0))])
+    np.testing.assert_allclose(res.waypoints[0], (180.0, 20.0))
+    pos = np.array([178.0, 21.0])
+    res = pl.tick([AgentObservation(pos, observation_scores(grid, SENSOR, pos, 30.0))])
+    assert res.sources[0] is planner.WaypointSource.FREE_ENERGY
+
+
+def test_agent_order_does_not_change_the_map() -> None:
+    grid = Grid.from_extent(150.0, 100.0, 1.0)
+    rng = np.random.default_rng(12)
+    positions = [np.array([40.0, 40.0]), np.array([70.0, 50.0]), np.array([100.0, 60.0])]
+    sws = [
+        observation_scores(grid, SENSOR, p, 30.0, rng.uniform(30, 90, size=(1, 2)))
+        for p in positions
+    ]
+    a = ActiveInferencePlanner(grid, 3)
+    b = ActiveInferencePlanner(grid, 3)
+    ra = a.tick([AgentObservation(p, s) for p, s in zip(positions, sws, strict=True)])
+    rb = b.tick([AgentObservation(p, s) for p, s in zip(positions[::-1], sws[::-1], strict=True)])
+    np.testing.assert_allclose(a.m_t, b.m_t, atol=1e-14)
+    np.testing.assert_allclose(a.m_f, b.m_f, atol=1e-14)
+    np.testing.assert_allclose(a.posterior_t, b.posterior_t, rtol=1e-12)
+    np.testing.assert_allclose(ra.waypoints, rb.waypoints[::-1], atol=1e-9)
+
+
+def test_deconfliction_keeps_minimum_separation() -> None:
+    grid = Grid.from_extent(200.0, 200.0, 1.0)
+    pts = np.array([[100.0, 100.0], [101.0, 100.0], [100.0, 100.5], [150.0, 150.0]])
+    out = planner.deconflict(pts, 20.0, grid)
+    d = np.hypot(*(out[:, None, :] - out[None, :, :]).transpose(2, 0, 1))
+    assert d[np.triu_indices(4, 1)].min() >= 20.0 - 1e-5
+    np.testing.assert_allclose(out[3], pts[3])  # far agents are left alone
+
+
+def test_bad_arguments() -> None:
+    grid = Grid.from_extent(50.0, 50.0, 1.0)
+    with pytest.raises(ValueError, match=r"^n_agents"):
+        ActiveInferencePlanner(grid, 0)
+    with pytest.raises(ValueError, match=r"^topology"):
+        PlannerParams(topology="tri")
+    with pytest.raises(ValueError, match=r"likelihood|Likelihood"):
+        PlannerParams(likelihood="bogus")
+    with pytest.raises(ValueError, match=r"^step_m"):
+        PlannerParams(step_m=-1.0)
+    with pytest.raises(ValueError, match=r"^preprogrammed"):
+        ActiveInferencePlanner(grid, 2, preprogrammed=[[(1.0, 1.0)]])
+    pl = ActiveInferencePlanner(grid, 2)
+    sw = observation_scores(grid, SENSOR, (10.0, 10.0), 5.0)
+    with pytest.raises(ValueError, match=r"^observations"):
+        pl.tick([AgentObservation(np.array([10.0, 10.0]), sw)])

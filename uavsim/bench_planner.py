@@ -1,0 +1,180 @@
+"""``uavsim bench planner``: median milliseconds per planner tick, paper configuration.
+
+The paper (Section 8, eq. 28) reports 0.12 s per step in MATLAB on a laptop i7 for a
+580 x 380 grid of 1 m cells, ten agents, six points of interest and a sensing radius of
+100 cells. This benchmark builds that configuration with kinematic agents (they move
+straight to their waypoints at cruise speed, no physics) and idealised detections, and
+times the planner tick (diffusion, fusion, generative process, free energy, waypoints)
+separately from building the sensor scores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.grid import Grid
+from models.sensor import SensorParams, footprint_radius, observation_scores, position_sigma
+from planner.aif import ActiveInferencePlanner, AgentObservation, Likelihood, PlannerParams
+from uavsim.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PlannerBenchResult:
+    """Timings of the planner benchmark [ms]."""
+
+    grid: tuple[int, int]
+    agents: int
+    targets: int
+    radius_cells: float
+    ticks: int
+    warmup: int
+    ms_per_tick_median: float
+    ms_per_tick_p90: float
+    ms_scores_median: float
+    likelihood: str
+    machine: str
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary."""
+        return {
+            "grid": list(self.grid),
+            "agents": self.agents,
+            "targets": self.targets,
+            "radius_cells": self.radius_cells,
+            "ticks": self.ticks,
+            "warmup": self.warmup,
+            "ms_per_tick_median": self.ms_per_tick_median,
+            "ms_per_tick_p90": self.ms_per_tick_p90,
+            "ms_scores_median": self.ms_scores_median,
+            "likelihood": self.likelihood,
+            "machine": self.machine,
+        }
+
+
+def run_planner_bench(
+    ticks: int = 60,
+    warmup: int = 10,
+    agents: int = 10,
+    targets: int = 6,
+    likelihood: Likelihood = Likelihood.PIGNISTIC,
+    seed: int = 0,
+) -> PlannerBenchResult:
+    """Time ``ticks`` planner ticks after ``warmup`` untimed ones.
+
+    Parameters
+    ----------
+    ticks, warmup : int
+        Timed and untimed ticks.
+    agents, targets : int
+        Team size and number of (stationary) targets.
+    likelihood : Likelihood
+        Likelihood option.
+    seed : int
+        Seed of the target layout and the position noise.
+
+    Returns
+    -------
+    PlannerBenchResult
+    """
+    if ticks < 1:
+        raise ConfigError(f"--ticks: must be >= 1, got {ticks}")
+    if warmup < 0:
+        raise ConfigError(f"--warmup: must be >= 0, got {warmup}")
+    if agents < 1:
+        raise ConfigError(f"--agents: must be >= 1, got {agents}")
+    rng = np.random.default_rng(seed)
+    grid = Grid.from_extent(580.0, 380.0, 1.0)
+    sensor = SensorParams()
+    altitude = 100.0
+    radius = footprint_radius(altitude, sensor)
+    sigma_pos = position_sigma(altitude, sensor)
+    cols_agents = int(np.ceil(agents / 2))
+    xs = (np.arange(agents) % cols_agents + 0.5) * grid.width_m / cols_agents
+    ys = (np.arange(agents) // cols_agents + 0.5) * grid.height_m / 2
+    positions = np.column_stack([xs, ys])
+    target_xy = rng.uniform([20.0, 20.0], [560.0, 360.0], size=(targets, 2))
+    planner = ActiveInferencePlanner(
+        grid,
+        agents,
+        PlannerParams(likelihood=likelihood, assumed_targets=float(targets), min_separation_m=50),
+    )
+    speed_per_tick = 12.0 / 5.0  # 12 m/s cruise, 5 ticks per second
+    tick_ms: list[float] = []
+    score_ms: list[float] = []
+    for tick in range(warmup + ticks):
+        t0 = time.perf_counter()
+        observations = []
+        for k in range(agents):
+            seen = np.hypot(*(target_xy - positions[k]).T) <= radius
+            estimates = target_xy[seen] + rng.normal(0.0, sigma_pos, size=(int(seen.sum()), 2))
+            scores = observation_scores(grid, sensor, positions[k], altitude, estimates)
+            observations.append(AgentObservation(positions[k].copy(), scores))
+        t1 = time.perf_counter()
+        result = planner.tick(observations)
+        t2 = time.perf_counter()
+        if tick >= warmup:
+            score_ms.append((t1 - t0) * 1e3)
+            tick_ms.append((t2 - t1) * 1e3)
+        step = result.waypoints - positions
+        dist = np.hypot(step[:, 0], step[:, 1])
+        scale = np.minimum(1.0, speed_per_tick / np.maximum(dist, 1e-9))
+        positions = positions + step * scale[:, None]
+    return PlannerBenchResult(
+        grid=grid.shape,
+        agents=agents,
+        targets=targets,
+        radius_cells=radius / grid.cell_m,
+        ticks=ticks,
+        warmup=warmup,
+        ms_per_tick_median=statistics.median(tick_ms),
+        ms_per_tick_p90=float(np.percentile(tick_ms, 90)),
+        ms_scores_median=statistics.median(score_ms),
+        likelihood=likelihood.value,
+        machine=f"{platform.machine()} {platform.processor() or platform.node()}",
+    )
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    """Options of ``uavsim bench planner``."""
+    parser.add_argument("--ticks", type=int, default=60, help="timed ticks (default 60)")
+    parser.add_argument("--warmup", type=int, default=10, help="untimed ticks first (default 10)")
+    parser.add_argument("--agents", type=int, default=10, help="number of agents (default 10)")
+    parser.add_argument("--targets", type=int, default=6, help="number of targets (default 6)")
+    parser.add_argument(
+        "--likelihood",
+        choices=[m.value for m in Likelihood],
+        default=Likelihood.PIGNISTIC.value,
+        help="likelihood option (default pignistic)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run the benchmark and print its result."""
+    result = run_planner_bench(
+        ticks=args.ticks,
+        warmup=args.warmup,
+        agents=args.agents,
+        targets=args.targets,
+        likelihood=Likelihood(args.likelihood),
+        seed=args.seed,
+    )
+    if args.json:
+        print(json.dumps(result.as_dict(), sort_keys=True))
+    else:
+        rows, cols = result.grid
+        print(
+            f"planner tick: {result.ms_per_tick_median:.2f} ms median "
+            f"(p90 {result.ms_per_tick_p90:.2f} ms) over {result.ticks} ticks, "
+            f"{rows} x {cols} grid, {result.agents} agents, radius {result.radius_cells:g} cells; "
+            f"sensor scores {result.ms_scores_median:.2f} ms"
+        )
+    return 0

@@ -1,0 +1,467 @@
+"""The run folder: resolved scenario, per-tick table, metrics, figures.
+
+A run folder holds::
+
+    scenario.toml   the resolved scenario (loads back to an equal Scenario)
+    ticks.csv       one row per planner tick (columns below)
+    metrics.json    summary numbers, keys sorted
+    *.png           figures (uavsim.figures)
+
+Nothing that looks complete is ever half-written: every file is written under a
+temporary name in the same folder and moved into place with ``os.replace`` (atomic on
+POSIX and Windows) once complete. The tick table streams into ``ticks.csv.partial`` and
+is renamed to ``ticks.csv`` only by :meth:`TickWriter.close`; an interrupted run leaves
+the ``.partial`` file for inspection and no ``ticks.csv``.
+
+``ticks.csv`` columns, in this order (``A`` an agent's name, ``k`` a target's index)::
+
+    t_s
+    for each agent, in scenario order:
+        A.x_m A.y_m A.z_m            position of the PyBullet body [m]
+        A.vx_m_s A.vy_m_s A.vz_m_s   velocity [m/s]
+        A.roll_rad A.pitch_rad A.yaw_rad
+        A.wp_x_m A.wp_y_m            current waypoint [m]
+        A.fmin_x_m A.fmin_y_m        argmin of the free energy in A's footprint [m]
+        A.fmin                       the free energy there [nats]
+    for each target, in scenario order:
+        target{k}.x_m target{k}.y_m  true position [m] (nan once removed)
+        target{k}.detected           1 if some agent detected it this tick, else 0
+
+Floats are written with ``repr`` (the shortest text that reads back to the same double;
+``nan`` for missing values), so equal inputs give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uavsim.errors import UavsimError
+from uavsim.scenario import Scenario, scenario_to_toml
+
+SCENARIO_FILE = "scenario.toml"
+TICKS_FILE = "ticks.csv"
+METRICS_FILE = "metrics.json"
+PARTIAL_SUFFIX = ".partial"
+
+#: Per-agent column suffixes of ``ticks.csv``, in order.
+AGENT_COLUMNS: tuple[str, ...] = (
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_m_s",
+    "vy_m_s",
+    "vz_m_s",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "wp_x_m",
+    "wp_y_m",
+    "fmin_x_m",
+    "fmin_y_m",
+    "fmin",
+)
+#: Per-target column suffixes of ``ticks.csv``, in order.
+TARGET_COLUMNS: tuple[str, ...] = ("x_m", "y_m", "detected")
+
+
+class OutputExistsError(UavsimError):
+    """The run folder exists and is not empty, and overwriting was not asked for."""
+
+
+# ---------------------------------------------------------------------------------------
+# Atomic writes
+# ---------------------------------------------------------------------------------------
+
+
+def _temp_path(final: Path) -> Path:
+    # A plain name (not mkstemp) so the file gets the usual umask permissions; a dot
+    # prefix and a .tmp suffix so it never passes for the finished file.
+    return final.with_name(f".{final.name}.tmp")
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename).
+
+    Returns
+    -------
+    Path
+        The final path.
+    """
+    final = Path(path)
+    tmp = _temp_path(final)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    return final
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write UTF-8 ``text`` (``\\n`` line ends) to ``path`` atomically."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def format_float(value: float) -> str:
+    """Repr-exact text of a float: ``repr(float(value))`` (``nan``, ``inf`` as such)."""
+    return repr(float(value))
+
+
+# ---------------------------------------------------------------------------------------
+# Tick table
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AgentRecord:
+    """One agent's row fields at one tick.
+
+    Attributes
+    ----------
+    position_xyz : sequence of 3 floats
+        Body position [m].
+    velocity_xyz : sequence of 3 floats
+        Body velocity [m/s].
+    rpy : sequence of 3 floats
+        Roll, pitch, yaw [rad].
+    waypoint_xy : sequence of 2 floats
+        Current waypoint [m].
+    fmin_xy : sequence of 2 floats
+        Argmin of the free energy [m] (nan when not computed).
+    fmin : float
+        Free energy at the argmin [nats] (nan when not computed).
+    """
+
+    position_xyz: Sequence[float]
+    velocity_xyz: Sequence[float]
+    rpy: Sequence[float]
+    waypoint_xy: Sequence[float]
+    fmin_xy: Sequence[float] = (math.nan, math.nan)
+    fmin: float = math.nan
+
+    def values(self) -> list[float]:
+        """The 14 floats in :data:`AGENT_COLUMNS` order."""
+        out = [
+            *self.position_xyz,
+            *self.velocity_xyz,
+            *self.rpy,
+            *self.waypoint_xy,
+            *self.fmin_xy,
+            self.fmin,
+        ]
+        if len(out) != len(AGENT_COLUMNS):
+            raise ValueError(
+                f"AgentRecord: expected {len(AGENT_COLUMNS)} values, got {len(out)} "
+                "(position 3, velocity 3, rpy 3, waypoint 2, fmin_xy 2, fmin 1)"
+            )
+        return [float(v) for v in out]
+
+
+@dataclass(frozen=True)
+class TargetRecord:
+    """One target's row fields at one tick.
+
+    Attributes
+    ----------
+    xy : sequence of 2 floats or None
+        True ground position [m]; ``None`` once the target has been removed.
+    detected : bool
+        Detected by at least one agent this tick.
+    """
+
+    xy: Sequence[float] | None
+    detected: bool = False
+
+
+def tick_columns(agent_names: Sequence[str], n_targets: int) -> list[str]:
+    """Header of ``ticks.csv`` for these agents and this many targets."""
+    cols = ["t_s"]
+    for name in agent_names:
+        cols.extend(f"{name}.{suffix}" for suffix in AGENT_COLUMNS)
+    for k in range(n_targets):
+        cols.extend(f"target{k}.{suffix}" for suffix in TARGET_COLUMNS)
+    return cols
+
+
+class TickWriter:
+    """Streams ``ticks.csv`` into ``ticks.csv.partial``; :meth:`close` renames it.
+
+    Use as a context manager: a clean exit closes (renames), an exception aborts (keeps
+    the ``.partial`` file, writes no ``ticks.csv``).
+
+    Parameters
+    ----------
+    path : str or Path
+        Final path of the table (e.g. ``run/ticks.csv``).
+    agent_names : sequence of str
+        Agent names, in scenario order.
+    n_targets : int
+        Number of targets.
+    """
+
+    def __init__(self, path: str | Path, agent_names: Sequence[str], n_targets: int) -> None:
+        self.path = Path(path)
+        self.partial_path = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
+        self.agent_names = tuple(agent_names)
+        self.n_targets = int(n_targets)
+        self.columns = tick_columns(self.agent_names, self.n_targets)
+        self.rows_written = 0
+        # newline="" keeps "\n" on every platform: byte-identical files everywhere.
+        # The file outlives this call (closed by close/abort), so no context manager.
+        self._fh: IO[str] | None = open(  # noqa: SIM115
+            self.partial_path, "w", encoding="utf-8", newline=""
+        )
+        self._fh.write(",".join(self.columns) + "\n")
+
+    @property
+    def closed(self) -> bool:
+        """True after :meth:`close` or :meth:`abort`."""
+        return self._fh is None
+
+    def write(
+        self,
+        t_s: float,
+        agents: Sequence[AgentRecord],
+        targets: Sequence[TargetRecord] = (),
+    ) -> None:
+        """Append one row.
+
+        Parameters
+        ----------
+        t_s : float
+            Simulated time [s].
+        agents : sequence of AgentRecord
+            One per agent, in the writer's agent order.
+        targets : sequence of TargetRecord
+            One per target, in index order.
+        """
+        if self._fh is None:
+            raise ValueError(f"{self.path}: the tick writer is closed")
+        if len(agents) != len(self.agent_names):
+            raise ValueError(
+                f"agents: expected {len(self.agent_names)} records, got {len(agents)}"
+            )
+        if len(targets) != self.n_targets:
+            raise ValueError(f"targets: expected {self.n_targets} records, got {len(targets)}")
+        fields = [format_float(t_s)]
+        for record in agents:
+            fields.extend(format_float(v) for v in record.values())
+        for target in targets:
+            if target.xy is None:
+                fields.extend(("nan", "nan"))
+            else:
+                fields.extend((format_float(target.xy[0]), format_float(target.xy[1])))
+            fields.append("1" if target.detected else "0")
+        self._fh.write(",".join(fields) + "\n")
+        self.rows_written += 1
+
+    def write_values(self, values: Sequence[float]) -> None:
+        """Append one row given as flat numbers in :attr:`columns` order.
+
+        ``detected`` columns must be 0 or 1; they are written as integers.
+        """
+        if self._fh is None:
+            raise ValueError(f"{self.path}: the tick writer is closed")
+        if len(values) != len(self.columns):
+            raise ValueError(f"values: expected {len(self.columns)} numbers, got {len(values)}")
+        fields = [
+            str(int(v)) if col.endswith(".detected") else format_float(v)
+            for col, v in zip(self.columns, values, strict=True)
+        ]
+        self._fh.write(",".join(fields) + "\n")
+        self.rows_written += 1
+
+    def close(self) -> Path:
+        """Finish the table: flush, fsync and rename ``.partial`` to the final name."""
+        if self._fh is None:
+            return self.path
+        fh, self._fh = self._fh, None
+        fh.flush()
+        os.fsync(fh.fileno())
+        fh.close()
+        os.replace(self.partial_path, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Stop writing and leave the ``.partial`` file (no ``ticks.csv``)."""
+        if self._fh is not None:
+            fh, self._fh = self._fh, None
+            fh.close()
+
+    def __enter__(self) -> TickWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+# ---------------------------------------------------------------------------------------
+# Metrics
+# ---------------------------------------------------------------------------------------
+
+
+def path_length(track: ArrayLike) -> float:
+    """Length of a polyline [m].
+
+    Parameters
+    ----------
+    track : array_like, shape (n, d)
+        Points (d = 2 or 3) [m]; rows with NaN are skipped.
+
+    Returns
+    -------
+    float
+        Sum of the segment lengths between consecutive finite points; 0 for < 2 points.
+    """
+    pts = np.asarray(track, dtype=np.float64)
+    if pts.ndim != 2 or len(pts) < 2:
+        return 0.0
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) < 2:
+        return 0.0
+    return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+
+
+def build_metrics(
+    tracks: Mapping[str, ArrayLike], extra: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """Metrics of a run: path lengths from the tracks, plus what the caller measured.
+
+    Parameters
+    ----------
+    tracks : mapping of str to array_like, shape (n, 3) or (n, 2)
+        Each agent's recorded positions [m], by name.
+    extra : mapping, optional
+        Other metrics (``sim_time_s``, ``wall_time_s``, ``rtf``, ``ticks``,
+        ``detections``, ``coverage_fraction``, ...); they override computed keys.
+
+    Returns
+    -------
+    dict
+        ``path_length_m``: ``{agent: length, ..., "total": sum}`` [m] (3-D length of the
+        recorded body track), and ``agents``: the number of agents, plus ``extra``.
+    """
+    lengths = {name: path_length(track) for name, track in tracks.items()}
+    per_agent: dict[str, float] = dict(lengths)
+    per_agent["total"] = float(sum(lengths.values()))
+    metrics: dict[str, Any] = {"path_length_m": per_agent, "agents": len(lengths)}
+    if extra:
+        metrics.update(extra)
+    return metrics
+
+
+def _jsonable(value: Any) -> Any:
+    # NaN/inf are not JSON: write null so every reader accepts the file.
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        number = float(value)
+        return number if math.isfinite(number) else None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def metrics_json(metrics: Mapping[str, Any]) -> str:
+    """The text of ``metrics.json``: sorted keys, 2-space indent, NaN as ``null``."""
+    return json.dumps(_jsonable(metrics), sort_keys=True, indent=2, allow_nan=False) + "\n"
+
+
+# ---------------------------------------------------------------------------------------
+# Run folder
+# ---------------------------------------------------------------------------------------
+
+
+class RunFolder:
+    """A run's output folder.
+
+    Parameters
+    ----------
+    path : str or Path
+        Folder to create (parents too).
+    overwrite : bool
+        Allow writing into an existing non-empty folder (files of the same name are
+        replaced; others are left alone).
+
+    Raises
+    ------
+    OutputExistsError
+        The folder exists, is not empty, and ``overwrite`` is False.
+    UavsimError
+        The path exists and is not a folder, or cannot be created.
+    """
+
+    def __init__(self, path: str | Path, *, overwrite: bool = False) -> None:
+        self.path = Path(path)
+        if self.path.exists() and not self.path.is_dir():
+            raise UavsimError(f"output path {self.path} exists and is not a folder")
+        if self.path.is_dir() and any(self.path.iterdir()) and not overwrite:
+            raise OutputExistsError(
+                f"output folder {self.path} exists and is not empty "
+                "(choose another --out, or allow overwriting)"
+            )
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UavsimError(f"cannot create output folder {self.path}: {exc.strerror}") from None
+
+    def file(self, name: str) -> Path:
+        """Path of a file in the folder."""
+        return self.path / name
+
+    def write_scenario(self, scenario: Scenario) -> Path:
+        """Write ``scenario.toml`` (the resolved scenario), atomically."""
+        return atomic_write_text(self.file(SCENARIO_FILE), scenario_to_toml(scenario))
+
+    def open_ticks(self, agent_names: Sequence[str], n_targets: int) -> TickWriter:
+        """Start ``ticks.csv`` (streams into ``ticks.csv.partial`` until closed)."""
+        return TickWriter(self.file(TICKS_FILE), agent_names, n_targets)
+
+    def write_metrics(self, metrics: Mapping[str, Any]) -> Path:
+        """Write ``metrics.json`` (sorted keys), atomically."""
+        return atomic_write_text(self.file(METRICS_FILE), metrics_json(metrics))
+
+    def write_text(self, name: str, text: str) -> Path:
+        """Write any text file into the folder, atomically."""
+        return atomic_write_text(self.file(name), text)
+
+
+def read_ticks(path: str | Path) -> tuple[list[str], NDArray[np.float64]]:
+    """Read a ``ticks.csv`` back: header and a ``(rows, columns)`` float array."""
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().rstrip("\n").split(",")
+        rows = [[float(v) for v in line.split(",")] for line in fh if line.strip()]
+    data = np.array(rows, dtype=np.float64).reshape(len(rows), len(header))
+    return header, data

@@ -1,0 +1,442 @@
+"""The raycast ground sensor (SPEC.md, "The sensor").
+
+A nadir camera on the vehicle (its real, flown position) sees the ground disc of radius
+``models.sensor.footprint_radius(h)`` around its nadir point, ``h`` being the camera's
+height above the ground (the ground's top face is ``z = 0``). Per observation:
+
+1. Targets. Every live target whose ground position lies in the footprint gets one ray,
+   from the camera to the centre of its box. It is detected only when the first body the
+   ray hits is that target (a building or canopy in between hides it). The position
+   estimate is the true ground position plus Gaussian noise of standard deviation
+   ``models.sensor.position_sigma(h)``, drawn from the generator the sensor was given.
+   Targets outside the footprint cost no ray.
+2. Occlusion. When some occluder is near the footprint, a lattice of rays runs from the
+   camera to ground points over the footprint; cells whose ray first hits an occluder
+   are hidden (they get no negative score). The lattice is world-aligned: blocks of
+   ``k x k`` cells with ``k = max(1, round(lattice_m / cell_m))``, one ray to each
+   block's centre, and every cell takes its block's answer (nearest-lattice-point
+   upsampling). The default 3 m lattice costs about 3,500 rays for a 100 m footprint
+   over 1 m cells (about 10 ms: PyBullet takes ~3 us per ray). Without occluders near
+   the footprint no ray is cast and ``visible`` is ``None``.
+
+Ground rays end 0.5 m below the ground's top, on the camera-to-ground-point line, because
+a ray that ends exactly on a face does not report it. A ray that hits nothing (beyond the
+modelled ground) counts as visible; only occluders hide cells, so a target box or another
+vehicle in the way does not.
+
+A ray that starts inside a convex collision shape does not report that shape, so the
+camera may sit at the vehicle body's origin.
+
+Randomness: the estimates' noise (and optional false detections) come only from the
+``numpy.random.Generator`` passed in, in a fixed order (detected targets by ascending
+index, then false detections), so equal seeds give equal readings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+from numpy.typing import NDArray
+
+from models.grid import Grid, Window
+from models.sensor import SensorParams, footprint_radius, position_sigma
+from uavsim.bodies import LiveTarget
+from uavsim.scenario import SensorSpec
+
+#: Most rays PyBullet takes in one ``rayTestBatch`` call. Its constant says 16384, but a
+#: batch of exactly that many returns nothing (numpy input) or drops the last ray (lists).
+MAX_RAYS_PER_BATCH: int = int(getattr(pb, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384)) - 1
+#: Depth below the ground's top face at which ground rays end [m].
+GROUND_RAY_END_Z: float = -0.5
+#: Default occlusion lattice spacing [m].
+DEFAULT_LATTICE_M: float = 3.0
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One detected target in a reading.
+
+    Attributes
+    ----------
+    target_index : int
+        Index of the target in the scenario; ``-1`` for a false detection.
+    true_xy : tuple of float or None
+        True ground position [m]; ``None`` for a false detection.
+    estimate_xy : tuple of float
+        Estimated ground position [m] (what the planner gets).
+    """
+
+    target_index: int
+    true_xy: tuple[float, float] | None
+    estimate_xy: tuple[float, float]
+
+    @property
+    def is_false(self) -> bool:
+        """True for a false detection (no target there)."""
+        return self.target_index < 0
+
+
+@dataclass(frozen=True)
+class SensorReading:
+    """What one camera saw at one instant.
+
+    Attributes
+    ----------
+    camera_xyz : tuple of float
+        Camera position [m].
+    nadir_xy : tuple of float
+        Footprint centre on the ground [m].
+    altitude_m : float
+        Camera height above the ground [m].
+    radius_m : float
+        Footprint radius [m] (0 when the camera is not above the ground).
+    window : Window
+        ``grid.window(nadir_xy, radius_m)``: the block of cells ``visible`` covers.
+    detections : tuple of Detection
+        True detections by ascending target index, then false ones.
+    visible : ndarray of bool, shape window.shape, or None
+        Cells not hidden by occluders; ``None`` when nothing is hidden.
+    raycast_indices : tuple of int
+        Targets that were in the footprint (and got a ray), detected or not.
+    n_rays : int
+        Rays cast for this reading.
+    """
+
+    camera_xyz: tuple[float, float, float]
+    nadir_xy: tuple[float, float]
+    altitude_m: float
+    radius_m: float
+    window: Window
+    detections: tuple[Detection, ...]
+    visible: NDArray[np.bool_] | None
+    raycast_indices: tuple[int, ...]
+    n_rays: int
+
+    @property
+    def estimates_xy(self) -> NDArray[np.float64]:
+        """Position estimates ``(k, 2)`` [m], for ``models.sensor.observation_scores``."""
+        if not self.detections:
+            return np.zeros((0, 2), dtype=np.float64)
+        return np.array([d.estimate_xy for d in self.detections], dtype=np.float64)
+
+    @property
+    def detected_indices(self) -> tuple[int, ...]:
+        """Indices of the truly detected targets (false detections left out)."""
+        return tuple(d.target_index for d in self.detections if not d.is_false)
+
+    @property
+    def is_valid(self) -> bool:
+        """False when the camera was not above the ground (no footprint)."""
+        return self.radius_m > 0.0
+
+
+def ray_first_hits(
+    client_id: int,
+    ray_from: NDArray[np.float64],
+    ray_to: NDArray[np.float64],
+    num_threads: int = 1,
+) -> NDArray[np.int64]:
+    """Body id of the first hit of each ray (``-1`` for none), in chunks PyBullet accepts.
+
+    Parameters
+    ----------
+    client_id : int
+        PyBullet client.
+    ray_from, ray_to : ndarray, shape (n, 3)
+        Ray start and end points [m].
+    num_threads : int
+        ``rayTestBatch`` threads (1: single core, deterministic and cheapest for the
+        batch sizes used here).
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+    """
+    n = len(ray_from)
+    hits = np.empty(n, dtype=np.int64)
+    for start in range(0, n, MAX_RAYS_PER_BATCH):
+        stop = min(n, start + MAX_RAYS_PER_BATCH)
+        # pybullet is built with numpy support: contiguous float64 arrays go in as-is.
+        results = pb.rayTestBatch(
+            np.ascontiguousarray(ray_from[start:stop], dtype=np.float64),
+            np.ascontiguousarray(ray_to[start:stop], dtype=np.float64),
+            numThreads=num_threads,
+            physicsClientId=client_id,
+        )
+        if len(results) != stop - start:
+            raise RuntimeError(
+                f"rayTestBatch returned {len(results)} results for {stop - start} rays"
+            )
+        hits[start:stop] = [r[0] for r in results]
+    return hits
+
+
+def _quat_boresight(quat_xyzw: Sequence[float]) -> NDArray[np.float64]:
+    """World direction of the body's -z axis for a PyBullet (x, y, z, w) quaternion."""
+    x, y, z, w = (float(q) for q in quat_xyzw)
+    # Third column of the rotation matrix, negated.
+    return -np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+
+
+class RaycastSensor:
+    """The raycast camera of SPEC.md, one per agent (or shared: it keeps no scene state).
+
+    Parameters
+    ----------
+    params : SensorParams
+        Footprint and noise model (``models.sensor``).
+    rng : numpy.random.Generator
+        Source of the estimate noise and false detections.
+    lattice_m : float
+        Occlusion lattice spacing [m]; the lattice is never finer than the cells.
+    gimbal_stabilised : bool
+        True (default): the camera looks straight down whatever the attitude. False: the
+        footprint centre follows the body's -z axis (its radius is kept, an
+        approximation valid for the small tilts of a hovering vehicle).
+    num_threads : int
+        Threads for ``rayTestBatch``.
+    """
+
+    def __init__(
+        self,
+        params: SensorParams,
+        rng: np.random.Generator,
+        *,
+        lattice_m: float = DEFAULT_LATTICE_M,
+        gimbal_stabilised: bool = True,
+        num_threads: int = 1,
+    ) -> None:
+        if not lattice_m > 0:
+            raise ValueError(f"lattice_m: must be > 0, got {lattice_m!r}")
+        self.params = params
+        self.rng = rng
+        self.lattice_m = float(lattice_m)
+        self.gimbal_stabilised = bool(gimbal_stabilised)
+        self.num_threads = int(num_threads)
+        # Occluders are static: their AABBs are read once per (client, body).
+        self._aabb_cache: dict[tuple[int, int], tuple[float, float, float, float]] = {}
+
+    @classmethod
+    def from_spec(
+        cls, spec: SensorSpec, rng: np.random.Generator, *, num_threads: int = 1
+    ) -> RaycastSensor:
+        """The sensor a scenario's ``[sensor]`` table describes.
+
+        Parameters
+        ----------
+        spec : SensorSpec
+            ``Scenario.sensor``.
+        rng : numpy.random.Generator
+            Source of the estimate noise.
+        num_threads : int
+            ``rayTestBatch`` threads.
+        """
+        return cls(
+            spec.params,
+            rng,
+            lattice_m=spec.occlusion_lattice_m,
+            gimbal_stabilised=spec.gimbal_stabilised,
+            num_threads=num_threads,
+        )
+
+    # ---------------------------------------------------------------- public interface
+
+    def observe(
+        self,
+        client_id: int,
+        camera_xyz: Sequence[float],
+        targets: Sequence[LiveTarget],
+        occluder_ids: Sequence[int],
+        grid: Grid,
+        attitude_quat: Sequence[float] | None = None,
+    ) -> SensorReading:
+        """Take one observation.
+
+        Parameters
+        ----------
+        client_id : int
+            PyBullet client holding the scene.
+        camera_xyz : sequence of 3 floats
+            Camera position [m], ENU (the vehicle's flown position).
+        targets : sequence of LiveTarget
+            The live targets (``TargetBodies.live()``).
+        occluder_ids : sequence of int
+            Body ids of the occluders (``OccluderBodies.body_ids``); empty for none.
+        grid : Grid
+            The map grid (sets the ``visible`` window).
+        attitude_quat : sequence of 4 floats, optional
+            Body attitude (x, y, z, w); used only when not gimbal-stabilised.
+
+        Returns
+        -------
+        SensorReading
+        """
+        cam = np.asarray(camera_xyz, dtype=np.float64).reshape(3)
+        altitude = float(cam[2])
+        nadir = self._nadir(cam, attitude_quat)
+        if not (altitude > 0.0 and math.isfinite(altitude)):
+            return SensorReading(
+                camera_xyz=_t3(cam),
+                nadir_xy=(float(nadir[0]), float(nadir[1])),
+                altitude_m=altitude,
+                radius_m=0.0,
+                window=Window(0, 0, 0, 0),
+                detections=(),
+                visible=None,
+                raycast_indices=(),
+                n_rays=0,
+            )
+        radius = footprint_radius(altitude, self.params)
+        window = grid.window(nadir, radius)
+
+        in_view = [
+            t
+            for t in targets
+            if (t.xy[0] - nadir[0]) ** 2 + (t.xy[1] - nadir[1]) ** 2 <= radius * radius
+        ]
+        n_rays = 0
+        detections: list[Detection] = []
+        if in_view:
+            ray_to = np.array([(t.xy[0], t.xy[1], t.center_z) for t in in_view])
+            ray_from = np.broadcast_to(cam, ray_to.shape)
+            hits = ray_first_hits(client_id, ray_from, ray_to, self.num_threads)
+            n_rays += len(in_view)
+            sigma = position_sigma(altitude, self.params)
+            for t, hit in sorted(zip(in_view, hits, strict=True), key=lambda pair: pair[0].index):
+                if int(hit) != t.body_id:
+                    continue
+                noise = self.rng.normal(0.0, sigma, size=2)
+                detections.append(
+                    Detection(
+                        target_index=t.index,
+                        true_xy=(float(t.xy[0]), float(t.xy[1])),
+                        estimate_xy=(float(t.xy[0] + noise[0]), float(t.xy[1] + noise[1])),
+                    )
+                )
+        detections.extend(self._false_detections(nadir, radius))
+
+        visible: NDArray[np.bool_] | None = None
+        if len(occluder_ids) > 0 and not window.is_empty:
+            near = self._occluders_near(client_id, occluder_ids, nadir, radius)
+            if near:
+                visible, lattice_rays = self._visibility(
+                    client_id, cam, nadir, radius, grid, window, near
+                )
+                n_rays += lattice_rays
+
+        return SensorReading(
+            camera_xyz=_t3(cam),
+            nadir_xy=(float(nadir[0]), float(nadir[1])),
+            altitude_m=altitude,
+            radius_m=radius,
+            window=window,
+            detections=tuple(detections),
+            visible=visible,
+            raycast_indices=tuple(sorted(t.index for t in in_view)),
+            n_rays=n_rays,
+        )
+
+    # ---------------------------------------------------------------- helpers
+
+    def _nadir(
+        self, cam: NDArray[np.float64], attitude_quat: Sequence[float] | None
+    ) -> NDArray[np.float64]:
+        if self.gimbal_stabilised or attitude_quat is None:
+            return cam[:2].copy()
+        boresight = _quat_boresight(attitude_quat)
+        if boresight[2] >= -1e-6:  # looking at or above the horizon: no ground point
+            return cam[:2].copy()
+        t = cam[2] / -boresight[2]
+        return cam[:2] + t * boresight[:2]
+
+    def _false_detections(self, nadir: NDArray[np.float64], radius: float) -> list[Detection]:
+        rate = self.params.false_detection_rate
+        if rate <= 0.0:
+            return []  # draw nothing, so the noise stream is the same as without the option
+        count = int(self.rng.poisson(rate))
+        out: list[Detection] = []
+        for _ in range(count):
+            r = radius * math.sqrt(float(self.rng.random()))
+            phi = 2.0 * math.pi * float(self.rng.random())
+            out.append(
+                Detection(
+                    target_index=-1,
+                    true_xy=None,
+                    estimate_xy=(
+                        float(nadir[0] + r * math.cos(phi)),
+                        float(nadir[1] + r * math.sin(phi)),
+                    ),
+                )
+            )
+        return out
+
+    def _occluders_near(
+        self,
+        client_id: int,
+        occluder_ids: Sequence[int],
+        nadir: NDArray[np.float64],
+        radius: float,
+    ) -> set[int]:
+        # An occluder can hide a footprint cell only if it lies inside the viewing cone,
+        # whose ground projection is the footprint disc (nadir camera): test AABB vs disc.
+        near: set[int] = set()
+        for body in occluder_ids:
+            key = (client_id, int(body))
+            box = self._aabb_cache.get(key)
+            if box is None:
+                lo, hi = pb.getAABB(int(body), physicsClientId=client_id)
+                box = (lo[0], lo[1], hi[0], hi[1])
+                self._aabb_cache[key] = box
+            cx = min(max(nadir[0], box[0]), box[2])
+            cy = min(max(nadir[1], box[1]), box[3])
+            if (cx - nadir[0]) ** 2 + (cy - nadir[1]) ** 2 <= radius * radius:
+                near.add(int(body))
+        return near
+
+    def _visibility(
+        self,
+        client_id: int,
+        cam: NDArray[np.float64],
+        nadir: NDArray[np.float64],
+        radius: float,
+        grid: Grid,
+        window: Window,
+        occluders: set[int],
+    ) -> tuple[NDArray[np.bool_], int]:
+        c = grid.cell_m
+        k = max(1, round(self.lattice_m / c))
+        rows = np.arange(window.i0, window.i1)
+        cols = np.arange(window.j0, window.j1)
+        block_i = rows // k
+        block_j = cols // k
+        bi = np.arange(block_i[0], block_i[-1] + 1)
+        bj = np.arange(block_j[0], block_j[-1] + 1)
+        # Cast only to blocks holding at least one footprint cell.
+        disc = grid.disc_mask(nadir, radius, window)
+        needed = np.zeros((len(bi), len(bj)), dtype=bool)
+        di, dj = np.nonzero(disc)
+        needed[block_i[di] - bi[0], block_j[dj] - bj[0]] = True
+        ni, nj = np.nonzero(needed)
+        # Block centre: k cells from index block*k on, i.e. (block*k + k/2) * c.
+        gx = (bj[nj] * k + 0.5 * k) * c
+        gy = (bi[ni] * k + 0.5 * k) * c
+        # End below the ground on the same line, so the ray crosses z = 0 at (gx, gy).
+        scale = (cam[2] - GROUND_RAY_END_Z) / cam[2]
+        ray_to = np.empty((len(gx), 3))
+        ray_to[:, 0] = cam[0] + (gx - cam[0]) * scale
+        ray_to[:, 1] = cam[1] + (gy - cam[1]) * scale
+        ray_to[:, 2] = GROUND_RAY_END_Z
+        ray_from = np.broadcast_to(cam, ray_to.shape)
+        hits = ray_first_hits(client_id, ray_from, ray_to, self.num_threads)
+        hidden_blocks = np.zeros_like(needed)
+        hidden_blocks[ni, nj] = np.isin(hits, np.fromiter(occluders, dtype=np.int64))
+        hidden = hidden_blocks[(block_i - bi[0])[:, None], (block_j - bj[0])[None, :]]
+        return ~hidden, len(gx)
+
+
+def _t3(v: NDArray[np.float64]) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
