@@ -266,13 +266,18 @@ def observation_scores(
     inv_two_sigma2 = 1.0 / (2.0 * sigma * sigma)
     gx = np.exp(-(dx * dx) * inv_two_sigma2)
     gy = np.exp(-(dy * dy) * inv_two_sigma2)
-    footprint = (dy[:, None] ** 2 + dx[None, :] ** 2) <= radius * radius
-    seen = footprint.copy()
+    dist2 = np.add.outer(dy * dy, dx * dx)
+    footprint = dist2 <= radius * radius
     if visible is not None and not foot_win.is_empty:
+        seen = footprint.copy()
         oi, oj = foot_win.i0 - win.i0, foot_win.j0 - win.j0
         sub = seen[oi : oi + foot_win.shape[0], oj : oj + foot_win.shape[1]]
         sub &= visible
-    s_f = np.where(seen, mf_max * (gy[:, None] * gx[None, :]), 0.0)
+    else:
+        seen = footprint
+    # exp(-d^2 / 2 sigma^2) is separable: an outer product of two 1-D Gaussians
+    s_f = np.multiply.outer(mf_max * gy, gx)
+    s_f *= seen
     s_t = np.zeros(win.shape)
 
     inv_two_sp2 = 1.0 / (2.0 * sigma_pos * sigma_pos)
@@ -294,9 +299,15 @@ def observation_scores(
         cols = slice(patch.j0 - win.j0, patch.j1 - win.j0)
         # Two overlapping detections: keep the stronger score (one target per cell).
         np.maximum(s_t[rows, cols], values, out=s_t[rows, cols])
-    positive = s_t > 0.0
-    s_f[positive] = 0.0
-    observed = seen | positive
+    live_patches = tuple(p for p in patches if not p.is_empty)
+    if live_patches:
+        positive = s_t > 0.0
+        s_f[positive] = 0.0
+        observed = seen | positive
+    else:
+        observed = seen
+    footprint.setflags(write=False)
+    observed.setflags(write=False)
     return ScoreWindow(
         window=win,
         s_t=s_t,
@@ -305,5 +316,5 @@ def observation_scores(
         footprint=footprint,
         nadir_xy=nadir,
         radius_m=radius,
-        positive_windows=tuple(p for p in patches if not p.is_empty),
+        positive_windows=live_patches,
     )

@@ -162,6 +162,54 @@ class _AgentPlan:
     heading: np.ndarray | None = None
 
 
+#: Ticks between recomputations of the tight block of non-zero m_f (it only shrinks
+#: under diffusion, so a stale, larger block is merely slower, never wrong).
+_TIGHTEN_EVERY = 25
+
+
+def _grow(window: Window, cells: int, grid: Grid) -> Window:
+    if window.is_empty:
+        return window
+    return Window(
+        max(0, window.i0 - cells),
+        min(grid.rows, window.i1 + cells),
+        max(0, window.j0 - cells),
+        min(grid.cols, window.j1 + cells),
+    )
+
+
+def _contains(outer: Window, inner: Window) -> bool:
+    return inner.is_empty or (
+        outer.i0 <= inner.i0
+        and inner.i1 <= outer.i1
+        and outer.j0 <= inner.j0
+        and inner.j1 <= outer.j1
+    )
+
+
+def _clear_outside(buffer: np.ndarray, stale: Window, region: Window) -> None:
+    """Zero ``buffer`` where it may be non-zero (``stale``) unless ``region`` covers it."""
+    if not _contains(region, stale):
+        buffer[stale.slices] = 0.0
+
+
+def _tight_box(values: np.ndarray, box: Window) -> Window:
+    """Smallest block inside ``box`` holding every non-zero of ``values``."""
+    if box.is_empty:
+        return box
+    nonzero = values[box.slices] != 0.0
+    rows = np.flatnonzero(nonzero.any(axis=1))
+    if rows.size == 0:
+        return Window(0, 0, 0, 0)
+    cols = np.flatnonzero(nonzero.any(axis=0))
+    return Window(
+        box.i0 + int(rows[0]),
+        box.i0 + int(rows[-1]) + 1,
+        box.j0 + int(cols[0]),
+        box.j0 + int(cols[-1]) + 1,
+    )
+
+
 def _overlaps(a: Window, b: Window) -> bool:
     return a.i0 < b.i1 and b.i0 < a.i1 and a.j0 < b.j1 and b.j0 < a.j1
 
@@ -210,6 +258,8 @@ class ActiveInferencePlanner:
         Planner options.
     preprogrammed : sequence of array_like, optional
         Per agent, a ``(k, 2)`` list of waypoints [m] to visit first.
+    rng : numpy.random.Generator, optional
+        Randomness for planners that need it (kept as ``self.rng``; this one does not).
 
     Attributes
     ----------
@@ -225,10 +275,12 @@ class ActiveInferencePlanner:
         n_agents: int,
         params: PlannerParams | None = None,
         preprogrammed: Sequence[np.ndarray | Sequence[Sequence[float]]] | None = None,
+        rng: np.random.Generator | None = None,
     ) -> None:
         if int(n_agents) != n_agents or n_agents < 1:
             raise ValueError(f"n_agents: must be a positive integer, got {n_agents!r}")
         self.grid = grid
+        self.rng = rng if rng is not None else np.random.default_rng(0)
         self.n_agents = int(n_agents)
         self.params = params if params is not None else PlannerParams()
         self._stencil = get_stencil(grid.shape, self.params.topology)
@@ -251,6 +303,12 @@ class ActiveInferencePlanner:
         self._keep = np.ones(shape)
         self._s_f = np.zeros(shape)
         self._scratch = Scratch(grid.cols)
+        empty = Window(0, 0, 0, 0)
+        # blocks that may hold non-zero m_t / m_f (state and spare buffers)
+        self._box_t = empty
+        self._box_f = empty
+        self._spare_box_t = empty
+        self._spare_box_f = empty
         self.tick_count = 0
         self._plans = [_AgentPlan() for _ in range(self.n_agents)]
         if preprogrammed is not None:
@@ -281,6 +339,18 @@ class ActiveInferencePlanner:
     def observed(self) -> np.ndarray:
         """Cells observed at the last tick, bool array of shape (rows, cols)."""
         return self._observed.copy()
+
+    @property
+    def observed_view(self) -> np.ndarray:
+        """Read-only view of the cells observed at the last tick (no copy)."""
+        view = self._observed.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def last_box(self) -> Window:
+        """Bounding block of the last tick's score windows (empty before any tick)."""
+        return self._last_box
 
     @property
     def free_energy(self) -> np.ndarray:
@@ -327,12 +397,26 @@ class ActiveInferencePlanner:
             w = obs.scores.window
             if w.i1 > self.grid.rows or w.j1 > self.grid.cols or w.i0 < 0 or w.j0 < 0:
                 raise ValueError(f"observations[{k}]: score window {w} lies outside the grid")
-        # 1. diffusion into the spare buffers, then swap
+        # 1. diffusion into the spare buffers, then swap. Only the blocks that can hold
+        #    non-zero masses are computed: zeros stay exactly zero under eq. (12)-(13).
+        region_t = _grow(self._box_t, 1, self.grid)
+        region_f = self._box_f
+        _clear_outside(self._spare_t, self._spare_box_t, region_t)
+        _clear_outside(self._spare_f, self._spare_box_f, region_f)
         diffuse_into(
-            self.m_t, self.m_f, self._stencil, self._spare_t, self._spare_f, self._scratch
+            self.m_t,
+            self.m_f,
+            self._stencil,
+            self._spare_t,
+            self._spare_f,
+            self._scratch,
+            region_t,
+            region_f,
         )
         self.m_t, self._spare_t = self._spare_t, self.m_t
         self.m_f, self._spare_f = self._spare_f, self.m_f
+        self._spare_box_t, self._box_t = self._box_t, region_t
+        self._spare_box_f, self._box_f = self._box_f, region_f
 
         # 2. this tick's scores, combined over agents on their bounding box
         box = _bounding_window([o.scores.window for o in observations])
@@ -343,6 +427,8 @@ class ActiveInferencePlanner:
         if not box.is_empty:
             self._fuse_and_infer(box, observations)
         self.tick_count += 1
+        if self.tick_count % _TIGHTEN_EVERY == 0:
+            self._box_f = _tight_box(self.m_f, self._box_f)
         return self._plan(observations)
 
     def _fuse_and_infer(self, box: Window, observations: Sequence[AgentObservation]) -> None:
@@ -363,6 +449,8 @@ class ActiveInferencePlanner:
         s_f = self._s_f[box.slices]
         np.subtract(1.0, keep, out=s_f)
         regions = _merge_windows(positive)
+        self._box_f = _bounding_window([self._box_f, box])
+        self._box_t = _bounding_window([self._box_t, *regions])
         saved = [
             (
                 r,
@@ -437,6 +525,45 @@ class ActiveInferencePlanner:
         self._free_energy[region.slices] = f_val
 
     # --------------------------------------------------------------- waypoints
+    def step_for(self, scores: ScoreWindow) -> float:
+        """Waypoint step of an agent [m]: ``params.step_m`` or half its sensor radius."""
+        return self.params.step_m if self.params.step_m is not None else 0.5 * scores.radius_m
+
+    def heading_of(self, agent: int) -> np.ndarray | None:
+        """Unit vector of an agent's last heading, or ``None`` before it has one."""
+        return self._plans[agent].heading
+
+    def set_heading(self, agent: int, heading: np.ndarray | None) -> None:
+        """Replace an agent's remembered heading (unit vector or ``None``)."""
+        self._plans[agent].heading = heading
+
+    def select_waypoint(
+        self,
+        agent: int,
+        observation: AgentObservation,
+        position_xy: np.ndarray,
+        argmin_xy: np.ndarray,
+        argmin_f: float,
+    ) -> tuple[np.ndarray, WaypointSource]:
+        """The active-inference waypoint rule of Section 8 (override in other planners).
+
+        Called once per agent and tick, after the map update and once the agent's
+        pre-programmed waypoints are done. Returns the (unclipped) waypoint [m] and its
+        source. Here: one step toward ``argmin F``, keeping the previous heading when
+        the vector is shorter than half a cell, holding position before any heading.
+        """
+        plan = self._plans[agent]
+        if np.isfinite(argmin_f):
+            vec = argmin_xy - position_xy
+            norm = float(np.hypot(*vec))
+            if norm >= 0.5 * self.grid.cell_m:
+                plan.heading = vec / norm
+        if plan.heading is None:
+            return position_xy.copy(), WaypointSource.HOLD
+        return position_xy + self.step_for(
+            observation.scores
+        ) * plan.heading, WaypointSource.FREE_ENERGY
+
     def _plan(self, observations: Sequence[AgentObservation]) -> TickResult:
         grid = self.grid
         n = self.n_agents
@@ -444,7 +571,6 @@ class ActiveInferencePlanner:
         argmin_xy = np.full((n, 2), np.nan)
         argmin_f = np.full(n, np.inf)
         sources: list[WaypointSource] = []
-        half_cell = 0.5 * grid.cell_m
         for k, obs in enumerate(observations):
             pos = np.asarray(obs.position_xy, dtype=float)[:2]
             sw = obs.scores
@@ -472,18 +598,8 @@ class ActiveInferencePlanner:
                 if norm > 0:
                     plan.heading = vec / norm
                 continue
-            step = self.params.step_m if self.params.step_m is not None else 0.5 * sw.radius_m
-            if np.isfinite(argmin_f[k]):
-                vec = argmin_xy[k] - pos
-                norm = float(np.hypot(*vec))
-                if norm >= half_cell:
-                    plan.heading = vec / norm
-            if plan.heading is None:
-                waypoints[k] = pos
-                sources.append(WaypointSource.HOLD)
-            else:
-                waypoints[k] = pos + step * plan.heading
-                sources.append(WaypointSource.FREE_ENERGY)
+            waypoints[k], source = self.select_waypoint(k, obs, pos, argmin_xy[k], argmin_f[k])
+            sources.append(source)
         waypoints = grid.clip_xy(waypoints)
         if self.params.min_separation_m > 0 and n > 1:
             waypoints = deconflict(waypoints, self.params.min_separation_m, grid)

@@ -11,40 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 from planner._checks import check_masses, check_score, check_topology
-from planner.stencil import Stencil, get_stencil, interior_product, interior_sum
+from planner.kernels import Scratch, diffuse_into
+from planner.stencil import Stencil, get_stencil
 
 
 def _diffuse_kernel(
     m_t: np.ndarray, m_f: np.ndarray, stencil: Stencil
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Diffusion without validation; inputs are read only."""
-    rows, cols = m_t.shape
-    n1 = stencil.n_interior + 1
+    """Diffusion without validation into new arrays; inputs are read only."""
     out_t = np.empty_like(m_t)
     out_f = np.empty_like(m_f)
-    with np.errstate(divide="ignore"):
-        log_f = np.log(m_f)  # log(0) = -inf: a zero anywhere zeroes the product
-    if stencil.has_interior:
-        inner_t = out_t[1:-1, 1:-1]
-        inner_f = out_f[1:-1, 1:-1]
-        factors = np.multiply(m_t, -1.0 / n1)
-        factors += 1.0
-        interior_product(factors, stencil.topology, inner_t)
-        np.subtract(1.0, inner_t, out=inner_t)
-        interior_sum(log_f, stencil.topology, inner_f)
-        inner_f *= 1.0 / n1
-        np.exp(inner_f, out=inner_f)
-    # The outer ring: fewer neighbours, so each cell has its own weight 1/(N+1).
-    flat_t = m_t.reshape(-1)
-    flat_logf = log_f.reshape(-1)
-    members = stencil.ring_members
-    valid = stencil.ring_valid
-    weight = stencil.ring_weight[:, None]
-    ring_factors = np.where(valid, 1.0 - flat_t[members] * weight, 1.0)
-    ring_logs = np.where(valid, flat_logf[members], 0.0)
-    out_t.reshape(-1)[stencil.ring_flat] = 1.0 - np.prod(ring_factors, axis=1)
-    out_f.reshape(-1)[stencil.ring_flat] = np.exp(np.sum(ring_logs, axis=1) * weight[:, 0])
-    del rows, cols
+    diffuse_into(m_t, m_f, stencil, out_t, out_f, Scratch(m_t.shape[1]))
     return out_t, out_f
 
 

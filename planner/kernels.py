@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from models.grid import Window
 from planner.generative import PROB_CLIP
 from planner.stencil import Stencil
 
@@ -40,60 +41,125 @@ def diffuse_into(
     out_t: np.ndarray,
     out_f: np.ndarray,
     scratch: Scratch,
+    region_t: Window | None = None,
+    region_f: Window | None = None,
 ) -> None:
     """Eq. (12)-(13) from ``(m_t, m_f)`` into ``(out_t, out_f)`` (distinct arrays).
 
-    Interior cells in blocks of rows (square: separable 3 x 3 products of
-    ``1 - m_t / 9`` and sums of ``ln m_f``; hex: the 7-cell odd-r neighbourhood), then
-    the outer ring through the stencil's gather tables.
+    Only the cells of ``region_t`` (for ``m_t``) and ``region_f`` (for ``m_f``) are
+    written (default: the whole grid). The caller guarantees that every other cell of
+    the output is zero already and must stay zero, which holds when ``region_t``
+    covers the non-zero ``m_t`` grown by one cell and ``region_f`` covers the non-zero
+    ``m_f`` (a geometric mean that includes a zero is zero).
     """
     rows, cols = m_t.shape
-    n1 = stencil.n_interior + 1
-    w = 1.0 / n1
-    if stencil.has_interior:
-        square = stencil.topology == "square"
-        for i0 in range(1, rows - 1, BLOCK_ROWS):
-            i1 = min(rows - 1, i0 + BLOCK_ROWS)
+    full = Window(0, rows, 0, cols)
+    region_t = full if region_t is None else region_t
+    region_f = full if region_f is None else region_f
+    if not region_t.is_empty:
+        _diffuse_t(m_t, stencil, out_t, scratch, region_t)
+    if not region_f.is_empty:
+        _diffuse_f(m_f, stencil, out_f, scratch, region_f)
+
+
+def _interior_part(region: Window, shape: tuple[int, int]) -> Window:
+    rows, cols = shape
+    return Window(
+        max(region.i0, 1), min(region.i1, rows - 1), max(region.j0, 1), min(region.j1, cols - 1)
+    )
+
+
+def _ring_in(stencil: Stencil, region: Window) -> np.ndarray:
+    """Indices (into the ring tables) of the ring cells inside ``region``."""
+    cols = stencil.shape[1]
+    ring_i = stencil.ring_flat // cols
+    ring_j = stencil.ring_flat % cols
+    inside = (
+        (ring_i >= region.i0) & (ring_i < region.i1) & (ring_j >= region.j0) & (ring_j < region.j1)
+    )
+    return np.nonzero(inside)[0]
+
+
+def _diffuse_t(
+    m_t: np.ndarray, stencil: Stencil, out_t: np.ndarray, scratch: Scratch, region: Window
+) -> None:
+    w = 1.0 / (stencil.n_interior + 1)
+    inner = _interior_part(region, m_t.shape)
+    if stencil.has_interior and not inner.is_empty:
+        j0, j1 = inner.j0, inner.j1
+        width = j1 - j0
+        for i0 in range(inner.i0, inner.i1, BLOCK_ROWS):
+            i1 = min(inner.i1, i0 + BLOCK_ROWS)
             n = i1 - i0
-            src = slice(i0 - 1, i1 + 1)
-            fac, lg, acc, acc2, _, _ = scratch.take(n + 2, cols)
-            np.multiply(m_t[src], -w, out=fac)
+            fac, acc, _, _, _, _ = scratch.take(n + 2, width + 2)
+            np.multiply(m_t[i0 - 1 : i1 + 1, j0 - 1 : j1 + 1], -w, out=fac)
             fac += 1.0
-            dst_t = out_t[i0:i1, 1:-1]
-            dst_f = out_f[i0:i1, 1:-1]
-            if square:
-                # prod m_f ** (1/9) as a product of ninth roots: two cube roots, which
-                # (unlike log and exp) have no slow path for the many zeros of m_f.
-                np.cbrt(m_f[src], out=lg)
-                np.cbrt(lg, out=lg)
-                row_p = acc[:, : cols - 2]
+            dst = out_t[i0:i1, j0:j1]
+            if stencil.topology == "square":
+                row_p = acc[:, :width]
                 np.multiply(fac[:, :-2], fac[:, 1:-1], out=row_p)
                 row_p *= fac[:, 2:]
-                np.multiply(row_p[:-2], row_p[1:-1], out=dst_t)
-                dst_t *= row_p[2:]
-                row_p = acc2[:, : cols - 2]
-                np.multiply(lg[:, :-2], lg[:, 1:-1], out=row_p)
-                row_p *= lg[:, 2:]
-                np.multiply(row_p[:-2], row_p[1:-1], out=dst_f)
-                dst_f *= row_p[2:]
+                np.multiply(row_p[:-2], row_p[1:-1], out=dst)
+                dst *= row_p[2:]
             else:
-                with np.errstate(divide="ignore"):
-                    np.log(m_f[src], out=lg)
-                _hex_block(fac, np.multiply, dst_t, i0)
-                _hex_block(lg, np.add, dst_f, i0)
-                dst_f *= w
-                np.exp(dst_f, out=dst_f)
-            np.subtract(1.0, dst_t, out=dst_t)
-    flat_t = m_t.reshape(-1)
-    flat_f = m_f.reshape(-1)
-    members = stencil.ring_members
-    valid = stencil.ring_valid
-    weight = stencil.ring_weight
-    ring_factors = np.where(valid, 1.0 - flat_t[members] * weight[:, None], 1.0)
-    with np.errstate(divide="ignore"):
-        ring_logs = np.where(valid, np.log(flat_f[members]), 0.0)
-    out_t.reshape(-1)[stencil.ring_flat] = 1.0 - np.prod(ring_factors, axis=1)
-    out_f.reshape(-1)[stencil.ring_flat] = np.exp(np.sum(ring_logs, axis=1) * weight)
+                _hex_block(fac, np.multiply, dst, i0)
+            np.subtract(1.0, dst, out=dst)
+    sel = _ring_in(stencil, region)
+    if sel.size:
+        members = stencil.ring_members[sel]
+        weight = stencil.ring_weight[sel]
+        factors = np.where(
+            stencil.ring_valid[sel], 1.0 - m_t.reshape(-1)[members] * weight[:, None], 1.0
+        )
+        out_t.reshape(-1)[stencil.ring_flat[sel]] = 1.0 - np.prod(factors, axis=1)
+
+
+def _diffuse_f(
+    m_f: np.ndarray, stencil: Stencil, out_f: np.ndarray, scratch: Scratch, region: Window
+) -> None:
+    w = 1.0 / (stencil.n_interior + 1)
+    inner = _interior_part(region, m_f.shape)
+    if stencil.has_interior and not inner.is_empty:
+        j0, j1 = inner.j0, inner.j1
+        width = j1 - j0
+        for i0 in range(inner.i0, inner.i1, BLOCK_ROWS):
+            i1 = min(inner.i1, i0 + BLOCK_ROWS)
+            n = i1 - i0
+            root, acc, _, _, _, _ = scratch.take(n + 2, width + 2)
+            src = m_f[i0 - 1 : i1 + 1, j0 - 1 : j1 + 1]
+            dst = out_f[i0:i1, j0:j1]
+            if stencil.topology == "square":
+                # prod m_f ** (1/9) as a product of ninth roots: two cube roots, which
+                # (unlike log and exp) have no slow path for the many zeros of m_f.
+                np.cbrt(src, out=root)
+                np.cbrt(root, out=root)
+                row_p = acc[:, :width]
+                np.multiply(root[:, :-2], root[:, 1:-1], out=row_p)
+                row_p *= root[:, 2:]
+                np.multiply(row_p[:-2], row_p[1:-1], out=dst)
+                dst *= row_p[2:]
+            else:
+                # prod m_f ** (1/7) = exp(sum ln m_f / 7), zeros kept apart so that the
+                # logarithms never see them.
+                zero = src == 0.0
+                np.log(np.where(zero, 1.0, src), out=root)
+                _hex_block(root, np.add, dst, i0)
+                dst *= w
+                np.exp(dst, out=dst)
+                any_zero = np.zeros(dst.shape)
+                _hex_block(zero.astype(np.float64), np.add, any_zero, i0)
+                dst[any_zero > 0] = 0.0
+    sel = _ring_in(stencil, region)
+    if sel.size:
+        members = stencil.ring_members[sel]
+        weight = stencil.ring_weight[sel]
+        valid = stencil.ring_valid[sel]
+        values = np.where(valid, m_f.reshape(-1)[members], 1.0)
+        has_zero = np.any(values == 0.0, axis=1)
+        logs = np.log(np.where(values == 0.0, 1.0, values))
+        result = np.exp(np.sum(logs, axis=1) * weight)
+        result[has_zero] = 0.0
+        out_f.reshape(-1)[stencil.ring_flat[sel]] = result
 
 
 def _hex_block(src: np.ndarray, op: np.ufunc, dst: np.ndarray, first_row: int) -> None:
@@ -160,38 +226,51 @@ def fuse_infer_negative(
         np.divide(t2, den, out=mf)
         mt *= kp
         mt /= den
-        # eq. (25)
-        np.subtract(mt, mf, out=q)
-        q += 1.0
-        q *= 0.5
+        # eq. (25): q = 1/2 + d and 1 - q = 1/2 - d with d = (m_t - m_f) / 2
+        np.subtract(mt, mf, out=t1)
+        t1 *= 0.5
+        np.add(t1, 0.5, out=q)
+        np.subtract(0.5, t1, out=omq)
         # eq. (20)-(23)
         if pignistic_likelihood:
-            # L = (1 + 0 - s_f) / 2; p(phi) lies in [min(L, 1-L), max(L, 1-L)], far
-            # inside the clipping range, so it needs no clipping below.
-            np.multiply(kp, 0.5, out=t1)
-            np.multiply(t1, pr, out=t3)  # L p
-            np.subtract(1.0, t1, out=t1)
-            np.subtract(1.0, pr, out=t2)
-            t1 *= t2  # (1 - L)(1 - p)
-            np.add(t3, t1, out=p_obs)
+            # L = (1 - s_f) / 2, so p(phi) = L p + (1 - L)(1 - p) = 1/2 + s_f (1/2 - p);
+            # it lies in [min(L, 1-L), max(L, 1-L)], far inside the clipping range.
+            np.subtract(0.5, pr, out=t2)
+            t2 *= s
+            np.add(t2, 0.5, out=p_obs)
+            np.multiply(kp, 0.5, out=t3)
+            t3 *= pr  # L p
             np.divide(t3, p_obs, out=pr)
             oc = p_obs
         else:
             # L = s_t = 0: p(phi) = 1 - p and the posterior is 0 on observed cells.
             np.subtract(1.0, pr, out=p_obs)
             np.copyto(pr, 0.0, where=observed[b])
-            oc = np.clip(p_obs, PROB_CLIP, _HI, out=den)
+            oc = _clipped(p_obs, den)
         # eq. (27), clipped, as sum_theta q ln(q / (post p(phi)))
-        np.clip(q, PROB_CLIP, _HI, out=q)
-        np.subtract(1.0, q, out=omq)
-        np.clip(pr, PROB_CLIP, _HI, out=t3)
-        np.multiply(t3, oc, out=t1)
+        if _needs_clip(t1):  # |d| close to 1/2: q or 1 - q beyond the clip
+            np.clip(q, PROB_CLIP, _HI, out=q)
+            np.subtract(1.0, q, out=omq)
+        pc = _clipped(pr, t3)
+        np.multiply(pc, oc, out=t1)
         np.divide(q, t1, out=t1)
         np.log(t1, out=t1)
         t1 *= q
-        np.subtract(1.0, t3, out=t2)
+        np.subtract(1.0, pc, out=t2)
         t2 *= oc
         np.divide(omq, t2, out=t2)
         np.log(t2, out=t2)
         t2 *= omq
         np.add(t1, t2, out=f_out[b])
+
+
+def _needs_clip(half_diff: np.ndarray) -> bool:
+    """True when ``q = 1/2 + d`` leaves ``[PROB_CLIP, 1 - PROB_CLIP]`` somewhere."""
+    return bool(half_diff.max() > 0.5 - PROB_CLIP or half_diff.min() < PROB_CLIP - 0.5)
+
+
+def _clipped(values: np.ndarray, spare: np.ndarray) -> np.ndarray:
+    """``values`` clipped to the probability range, into ``spare`` only if needed."""
+    if values.min() < PROB_CLIP or values.max() > _HI:
+        return np.clip(values, PROB_CLIP, _HI, out=spare)
+    return values

@@ -225,3 +225,25 @@ def test_bad_arguments() -> None:
     sw = observation_scores(grid, SENSOR, (10.0, 10.0), 5.0)
     with pytest.raises(ValueError, match=r"^observations"):
         pl.tick([AgentObservation(np.array([10.0, 10.0]), sw)])
+
+
+def test_long_mission_matches_public_equations() -> None:
+    """60 ticks of an agent crossing the map: the planner's active-block bookkeeping
+    (diffusing only where masses can be non-zero, tightened every 25 ticks) must give
+    exactly the dense equations."""
+    grid = Grid.from_extent(120.0, 60.0, 1.0)
+    pl = ActiveInferencePlanner(grid, 1, PlannerParams(assumed_targets=1))
+    m_t, m_f = np.zeros(grid.shape), np.zeros(grid.shape)
+    prior = np.full(grid.shape, 1 / grid.rows / grid.cols)
+    rng = np.random.default_rng(1)
+    for k in range(60):
+        x = 10.0 + 1.7 * k
+        pos = np.array([x, 30.0])
+        est = np.array([[50.0, 30.0]]) + rng.normal(size=(1, 2)) if abs(x - 50) < 12 else None
+        sw = observation_scores(grid, SENSOR, pos, 12.0, est)
+        pl.tick([AgentObservation(pos, sw)])
+        m_t, m_f, prior, _, _ = reference_tick(m_t, m_f, prior, grid, [sw], Likelihood.PIGNISTIC)
+    np.testing.assert_allclose(pl.m_t, m_t, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(pl.m_f, m_f, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(pl.posterior_t, prior, rtol=1e-9, atol=1e-300)
+    assert np.count_nonzero(m_f) < m_f.size  # the trail has contracted behind the agent
