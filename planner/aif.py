@@ -35,6 +35,7 @@ Pure numpy; no PyBullet.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -45,7 +46,13 @@ from models.sensor import ScoreWindow
 from planner._checks import check_topology
 from planner.evidence import _fuse_negative_kernel, _fuse_positive_kernel
 from planner.generative import PROB_CLIP
-from planner.kernels import Scratch, diffuse_into, fuse_infer_negative
+from planner.kernels import (
+    BLOCK_ROWS,
+    Scratch,
+    diffuse_f_region,
+    diffuse_t_region,
+    fuse_infer_negative,
+)
 from planner.stencil import get_stencil
 
 
@@ -92,6 +99,9 @@ class PlannerParams:
         Minimum distance kept between agents' waypoints [m]; 0 disables deconfliction.
     reach_radius_m : float
         Distance at which a pre-programmed waypoint counts as visited [m].
+    threads : int
+        Worker threads for the grid kernels (numpy releases the GIL inside them); the
+        results do not depend on it. 1 runs everything on the calling thread.
     """
 
     topology: str = "square"
@@ -100,6 +110,7 @@ class PlannerParams:
     assumed_targets: float = 1.0
     min_separation_m: float = 0.0
     reach_radius_m: float = 5.0
+    threads: int = 1
 
     def __post_init__(self) -> None:
         check_topology(self.topology)
@@ -110,6 +121,8 @@ class PlannerParams:
             raise ValueError(f"assumed_targets: must be > 0, got {self.assumed_targets!r}")
         if not self.min_separation_m >= 0:
             raise ValueError(f"min_separation_m: must be >= 0, got {self.min_separation_m!r}")
+        if int(self.threads) != self.threads or self.threads < 1:
+            raise ValueError(f"threads: must be a positive integer, got {self.threads!r}")
         if not self.reach_radius_m > 0:
             raise ValueError(f"reach_radius_m: must be > 0, got {self.reach_radius_m!r}")
 
@@ -210,6 +223,14 @@ def _tight_box(values: np.ndarray, box: Window) -> Window:
     )
 
 
+def _split_rows(box: Window, parts: int) -> list[Window]:
+    """Split a block into up to ``parts`` row bands, each a whole number of kernel blocks."""
+    rows = box.i1 - box.i0
+    per = -(-rows // parts)
+    per = -(-per // BLOCK_ROWS) * BLOCK_ROWS
+    return [Window(i0, min(box.i1, i0 + per), box.j0, box.j1) for i0 in range(box.i0, box.i1, per)]
+
+
 def _overlaps(a: Window, b: Window) -> bool:
     return a.i0 < b.i1 and b.i0 < a.i1 and a.j0 < b.j1 and b.j0 < a.j1
 
@@ -303,6 +324,10 @@ class ActiveInferencePlanner:
         self._keep = np.ones(shape)
         self._s_f = np.zeros(shape)
         self._scratch = Scratch(grid.cols)
+        self._pool: ThreadPoolExecutor | None = None
+        if self.params.threads > 1:
+            self._pool = ThreadPoolExecutor(max_workers=self.params.threads)
+            self._scratches = [Scratch(grid.cols) for _ in range(self.params.threads)]
         empty = Window(0, 0, 0, 0)
         # blocks that may hold non-zero m_t / m_f (state and spare buffers)
         self._box_t = empty
@@ -323,6 +348,12 @@ class ActiveInferencePlanner:
                     if not np.all(np.isfinite(arr)):
                         raise ValueError(f"preprogrammed[{k}]: waypoints must be finite")
                     self._plans[k].queue = [grid.clip_xy(p) for p in arr]
+
+    def close(self) -> None:
+        """Stop the worker threads (a planner with ``threads > 1``); idempotent."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     # ------------------------------------------------------------------ fields
     @property
@@ -403,16 +434,30 @@ class ActiveInferencePlanner:
         region_f = self._box_f
         _clear_outside(self._spare_t, self._spare_box_t, region_t)
         _clear_outside(self._spare_f, self._spare_box_f, region_f)
-        diffuse_into(
-            self.m_t,
-            self.m_f,
-            self._stencil,
-            self._spare_t,
-            self._spare_f,
-            self._scratch,
-            region_t,
-            region_f,
-        )
+        if self._pool is None:
+            diffuse_t_region(self.m_t, self._stencil, self._spare_t, self._scratch, region_t)
+            diffuse_f_region(self.m_f, self._stencil, self._spare_f, self._scratch, region_f)
+        else:
+            jobs = [
+                self._pool.submit(
+                    diffuse_t_region,
+                    self.m_t,
+                    self._stencil,
+                    self._spare_t,
+                    self._scratches[0],
+                    region_t,
+                ),
+                self._pool.submit(
+                    diffuse_f_region,
+                    self.m_f,
+                    self._stencil,
+                    self._spare_f,
+                    self._scratches[1],
+                    region_f,
+                ),
+            ]
+            for job in jobs:
+                job.result()
         self.m_t, self._spare_t = self._spare_t, self.m_t
         self.m_f, self._spare_f = self._spare_f, self.m_f
         self._spare_box_t, self._box_t = self._box_t, region_t
@@ -461,18 +506,32 @@ class ActiveInferencePlanner:
             for r in regions
         ]
         # 3-6 on every cell as if no score were positive ...
-        fuse_infer_negative(
-            self.m_t[box.slices],
-            self.m_f[box.slices],
-            self.posterior_t[box.slices],
-            s_f,
-            keep,
-            observed,
-            self.params.likelihood is Likelihood.PIGNISTIC,
-            self._p_obs[box.slices],
-            self._free_energy[box.slices],
-            self._scratch,
-        )
+        pignistic = self.params.likelihood is Likelihood.PIGNISTIC
+        parts = _split_rows(box, 1 if self._pool is None else self.params.threads)
+        args = [
+            (
+                self.m_t[part.slices],
+                self.m_f[part.slices],
+                self.posterior_t[part.slices],
+                self._s_f[part.slices],
+                self._keep[part.slices],
+                self._observed[part.slices],
+                pignistic,
+                self._p_obs[part.slices],
+                self._free_energy[part.slices],
+            )
+            for part in parts
+        ]
+        if self._pool is None or len(parts) == 1:
+            for a in args:
+                fuse_infer_negative(*a, self._scratch)
+        else:
+            jobs = [
+                self._pool.submit(fuse_infer_negative, *a, scratch)
+                for a, scratch in zip(args, self._scratches, strict=False)
+            ]
+            for job in jobs:
+                job.result()
         # ... then redo the few cells near detections with the general equations.
         for region, mt0, mf0, prior0 in saved:
             self._general_region(region, mt0, mf0, prior0, observations)

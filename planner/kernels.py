@@ -57,9 +57,9 @@ def diffuse_into(
     region_t = full if region_t is None else region_t
     region_f = full if region_f is None else region_f
     if not region_t.is_empty:
-        _diffuse_t(m_t, stencil, out_t, scratch, region_t)
+        diffuse_t_region(m_t, stencil, out_t, scratch, region_t)
     if not region_f.is_empty:
-        _diffuse_f(m_f, stencil, out_f, scratch, region_f)
+        diffuse_f_region(m_f, stencil, out_f, scratch, region_f)
 
 
 def _interior_part(region: Window, shape: tuple[int, int]) -> Window:
@@ -80,7 +80,7 @@ def _ring_in(stencil: Stencil, region: Window) -> np.ndarray:
     return np.nonzero(inside)[0]
 
 
-def _diffuse_t(
+def diffuse_t_region(
     m_t: np.ndarray, stencil: Stencil, out_t: np.ndarray, scratch: Scratch, region: Window
 ) -> None:
     w = 1.0 / (stencil.n_interior + 1)
@@ -114,7 +114,7 @@ def _diffuse_t(
         out_t.reshape(-1)[stencil.ring_flat[sel]] = 1.0 - np.prod(factors, axis=1)
 
 
-def _diffuse_f(
+def diffuse_f_region(
     m_f: np.ndarray, stencil: Stencil, out_f: np.ndarray, scratch: Scratch, region: Window
 ) -> None:
     w = 1.0 / (stencil.n_interior + 1)

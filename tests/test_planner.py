@@ -247,3 +247,21 @@ def test_long_mission_matches_public_equations() -> None:
     np.testing.assert_allclose(pl.m_f, m_f, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(pl.posterior_t, prior, rtol=1e-9, atol=1e-300)
     assert np.count_nonzero(m_f) < m_f.size  # the trail has contracted behind the agent
+
+
+def test_worker_threads_give_identical_maps() -> None:
+    grid = Grid.from_extent(200.0, 150.0, 1.0)
+    one = ActiveInferencePlanner(grid, 2, PlannerParams(threads=1))
+    two = ActiveInferencePlanner(grid, 2, PlannerParams(threads=2))
+    rng = np.random.default_rng(4)
+    for k in range(12):
+        pos = [np.array([50.0 + 3 * k, 60.0]), np.array([150.0 - 2 * k, 90.0])]
+        sws = [observation_scores(grid, SENSOR, p, 40.0, rng.uniform(40, 140, size=(1, 2))) for p in pos]
+        obs = [AgentObservation(p, s) for p, s in zip(pos, sws, strict=True)]
+        ra, rb = one.tick(obs), two.tick(obs)
+        np.testing.assert_array_equal(ra.waypoints, rb.waypoints)
+    for name in ("m_t", "m_f", "posterior_t", "free_energy"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
+    two.close()
+    with pytest.raises(ValueError, match=r"^threads"):
+        PlannerParams(threads=0)

@@ -39,6 +39,7 @@ class PlannerBenchResult:
     ms_per_tick_p90: float
     ms_scores_median: float
     likelihood: str
+    threads: int
     machine: str
 
     def as_dict(self) -> dict[str, object]:
@@ -54,6 +55,7 @@ class PlannerBenchResult:
             "ms_per_tick_p90": self.ms_per_tick_p90,
             "ms_scores_median": self.ms_scores_median,
             "likelihood": self.likelihood,
+            "threads": self.threads,
             "machine": self.machine,
         }
 
@@ -65,6 +67,7 @@ def run_planner_bench(
     targets: int = 6,
     likelihood: Likelihood = Likelihood.PIGNISTIC,
     seed: int = 0,
+    threads: int = 1,
 ) -> PlannerBenchResult:
     """Time ``ticks`` planner ticks after ``warmup`` untimed ones.
 
@@ -78,6 +81,8 @@ def run_planner_bench(
         Likelihood option.
     seed : int
         Seed of the target layout and the position noise.
+    threads : int
+        Planner worker threads (1: one core, the benchmark's reference setting).
 
     Returns
     -------
@@ -87,6 +92,8 @@ def run_planner_bench(
         raise ConfigError(f"--ticks: must be >= 1, got {ticks}")
     if warmup < 0:
         raise ConfigError(f"--warmup: must be >= 0, got {warmup}")
+    if threads < 1:
+        raise ConfigError(f"--threads: must be >= 1, got {threads}")
     if agents < 1:
         raise ConfigError(f"--agents: must be >= 1, got {agents}")
     rng = np.random.default_rng(seed)
@@ -103,29 +110,39 @@ def run_planner_bench(
     planner = ActiveInferencePlanner(
         grid,
         agents,
-        PlannerParams(likelihood=likelihood, assumed_targets=float(targets), min_separation_m=50),
+        PlannerParams(
+            likelihood=likelihood,
+            assumed_targets=float(targets),
+            min_separation_m=50,
+            threads=threads,
+        ),
     )
     speed_per_tick = 12.0 / 5.0  # 12 m/s cruise, 5 ticks per second
     tick_ms: list[float] = []
     score_ms: list[float] = []
-    for tick in range(warmup + ticks):
-        t0 = time.perf_counter()
-        observations = []
-        for k in range(agents):
-            seen = np.hypot(*(target_xy - positions[k]).T) <= radius
-            estimates = target_xy[seen] + rng.normal(0.0, sigma_pos, size=(int(seen.sum()), 2))
-            scores = observation_scores(grid, sensor, positions[k], altitude, estimates)
-            observations.append(AgentObservation(positions[k].copy(), scores))
-        t1 = time.perf_counter()
-        result = planner.tick(observations)
-        t2 = time.perf_counter()
-        if tick >= warmup:
-            score_ms.append((t1 - t0) * 1e3)
-            tick_ms.append((t2 - t1) * 1e3)
-        step = result.waypoints - positions
-        dist = np.hypot(step[:, 0], step[:, 1])
-        scale = np.minimum(1.0, speed_per_tick / np.maximum(dist, 1e-9))
-        positions = positions + step * scale[:, None]
+    try:
+        for tick in range(warmup + ticks):
+            t0 = time.perf_counter()
+            observations = []
+            for k in range(agents):
+                seen = np.hypot(*(target_xy - positions[k]).T) <= radius
+                noise = rng.normal(0.0, sigma_pos, size=(int(seen.sum()), 2))
+                scores = observation_scores(
+                    grid, sensor, positions[k], altitude, target_xy[seen] + noise
+                )
+                observations.append(AgentObservation(positions[k].copy(), scores))
+            t1 = time.perf_counter()
+            result = planner.tick(observations)
+            t2 = time.perf_counter()
+            if tick >= warmup:
+                score_ms.append((t1 - t0) * 1e3)
+                tick_ms.append((t2 - t1) * 1e3)
+            step = result.waypoints - positions
+            dist = np.hypot(step[:, 0], step[:, 1])
+            scale = np.minimum(1.0, speed_per_tick / np.maximum(dist, 1e-9))
+            positions = positions + step * scale[:, None]
+    finally:
+        planner.close()
     return PlannerBenchResult(
         grid=grid.shape,
         agents=agents,
@@ -137,6 +154,7 @@ def run_planner_bench(
         ms_per_tick_p90=float(np.percentile(tick_ms, 90)),
         ms_scores_median=statistics.median(score_ms),
         likelihood=likelihood.value,
+        threads=threads,
         machine=f"{platform.machine()} {platform.processor() or platform.node()}",
     )
 
@@ -154,6 +172,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         help="likelihood option (default pignistic)",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    parser.add_argument(
+        "--threads", type=int, default=1, help="planner worker threads (default 1: one core)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -166,6 +187,7 @@ def run_command(args: argparse.Namespace) -> int:
         targets=args.targets,
         likelihood=Likelihood(args.likelihood),
         seed=args.seed,
+        threads=args.threads,
     )
     if args.json:
         print(json.dumps(result.as_dict(), sort_keys=True))
