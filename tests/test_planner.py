@@ -256,7 +256,10 @@ def test_worker_threads_give_identical_maps() -> None:
     rng = np.random.default_rng(4)
     for k in range(12):
         pos = [np.array([50.0 + 3 * k, 60.0]), np.array([150.0 - 2 * k, 90.0])]
-        sws = [observation_scores(grid, SENSOR, p, 40.0, rng.uniform(40, 140, size=(1, 2))) for p in pos]
+        sws = [
+            observation_scores(grid, SENSOR, p, 40.0, rng.uniform(40, 140, size=(1, 2)))
+            for p in pos
+        ]
         obs = [AgentObservation(p, s) for p, s in zip(pos, sws, strict=True)]
         ra, rb = one.tick(obs), two.tick(obs)
         np.testing.assert_array_equal(ra.waypoints, rb.waypoints)

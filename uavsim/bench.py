@@ -12,6 +12,7 @@ import importlib
 #: (kind, module, one-line help)
 BENCHMARKS: tuple[tuple[str, str, str], ...] = (
     ("planner", "uavsim.bench_planner", "median ms per planner tick (paper configuration)"),
+    ("physics", "uavsim.bench_physics", "median real-time factor, closed-loop flight"),
 )
 
 

@@ -12,11 +12,14 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+import uavsim._pybullet  # noqa: F401  (first: imports PyBullet without its stderr banner)
 from uavsim.errors import UavsimError
 
 #: (command, module, one-line help). ``bench`` has its own sub-commands.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
+    ("run", "uavsim.run", "fly a scenario and write its run folder"),
     ("bench", "uavsim.bench", "time the planner or the physics (prints medians)"),
+    ("tune", "uavsim.tune", "fly standard manoeuvres, report controller figures"),
 )
 
 EXIT_USAGE = 2

@@ -26,9 +26,12 @@ optional; see ``uavsim/scenarios/paper.toml`` for a commented example)::
     [[occluders]] center_xy, size_xyz, base_z (0)
     [sensor]   the fields of models.sensor.SensorParams, plus occlusion_lattice_m and
                gimbal_stabilised
-    [planner]  likelihood ("pignistic" | "literal"), step_m, assumed_targets,
+    [planner]  name ("aif" | "aif-literal" | "lawnmower" | "random" | "greedy" | "efe"),
+               likelihood ("pignistic" | "literal"), step_m, assumed_targets,
                min_separation_m, tick_policy ("every_tick" | "on_arrival"),
                arrival_radius_m
+    [metrics]  stale_threshold_s, warmup_s, hold_radius_m, hold_belief, sample_hz
+               (the fields of uavsim.metrics.MetricsParams)
     [wind]     enabled, mean_xy, gust_intensity_m_s
     [output]   figures, snapshot_every_s
 
@@ -53,17 +56,21 @@ from models.grid import Grid
 from models.sensor import SensorParams, footprint_radius
 from models.targets import DEFAULT_TARGET_SIZE_M, TargetSpec
 from models.wind import WindModel, dryden_low_altitude
+from planner.registry import PLANNERS
 from uavsim.errors import ScenarioError
+from uavsim.metrics import MetricsParams
 
 __all__ = [
     "BUILTIN_SCENARIOS",
     "CONTROLLERS",
     "LIKELIHOODS",
+    "PLANNER_NAMES",
     "TICK_POLICIES",
     "TOPOLOGIES",
     "VEHICLES",
     "AgentSpec",
     "MapSpec",
+    "MetricsParams",
     "OccluderSpec",
     "OutputSpec",
     "PlannerSpec",
@@ -86,6 +93,8 @@ VEHICLES: tuple[str, ...] = ("recon", "cf2x")
 CONTROLLERS: tuple[str, ...] = ("pid", "lqr")
 LIKELIHOODS: tuple[str, ...] = ("pignistic", "literal")
 TICK_POLICIES: tuple[str, ...] = ("every_tick", "on_arrival")
+#: Planner names accepted by ``planner.name`` (the keys of ``planner.registry.PLANNERS``).
+PLANNER_NAMES: tuple[str, ...] = tuple(PLANNERS)
 
 #: Built-in scenario names, in the order they are listed to the user.
 BUILTIN_SCENARIOS: tuple[str, ...] = ("paper", "paper-swarm", "quick")
@@ -249,6 +258,11 @@ class PlannerSpec:
 
     Attributes
     ----------
+    name : str
+        Waypoint rule, a key of ``planner.registry.PLANNERS``: ``"aif"`` (the paper),
+        ``"aif-literal"`` (the paper with the literal likelihood whatever ``likelihood``
+        says), ``"lawnmower"``, ``"random"``, ``"greedy"`` or ``"efe"``. Every planner
+        updates the evidence map identically.
     likelihood : str
         ``"pignistic"``: ``p(phi|T) = (1 + s_t - s_f) / 2``; ``"literal"``: the paper's
         eq. (22), ``p(phi|T) = s_t`` (SPEC.md, the planner step 5).
@@ -269,6 +283,7 @@ class PlannerSpec:
         waypoints, and the ``on_arrival`` policy).
     """
 
+    name: str = "aif"
     likelihood: str = "pignistic"
     step_m: float | None = None
     assumed_targets: int | None = None
@@ -353,6 +368,8 @@ class Scenario:
     planner : PlannerSpec
     wind : WindSpec
     output : OutputSpec
+    metrics : MetricsParams
+        Thresholds of the surveillance metrics (:mod:`uavsim.metrics`).
     """
 
     name: str
@@ -365,6 +382,7 @@ class Scenario:
     planner: PlannerSpec = field(default_factory=PlannerSpec)
     wind: WindSpec = field(default_factory=WindSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
+    metrics: MetricsParams = field(default_factory=MetricsParams)
     seed: int = 0
     description: str = ""
 
@@ -726,6 +744,7 @@ def _read_sensor(top: _Checker) -> SensorSpec:
 def _read_planner(top: _Checker) -> PlannerSpec:
     c = top.table("planner")
     d = PlannerSpec()
+    name = c.string("name", d.name, choices=PLANNER_NAMES)
     likelihood = c.string("likelihood", d.likelihood, choices=LIKELIHOODS)
     step = c.optional_number("step_m", gt=0)
     assumed = c.integer("assumed_targets", None, ge=1)
@@ -734,6 +753,7 @@ def _read_planner(top: _Checker) -> PlannerSpec:
     arrival = c.number("arrival_radius_m", d.arrival_radius_m, gt=0)
     c.finish()
     return PlannerSpec(
+        name=name,
         likelihood=likelihood,
         step_m=step,
         assumed_targets=assumed,
@@ -750,6 +770,26 @@ def _read_wind(top: _Checker) -> WindSpec:
     gust = c.number("gust_intensity_m_s", 0.0, ge=0)
     c.finish()
     return WindSpec(enabled=enabled, mean_xy=(mean[0], mean[1]), gust_intensity_m_s=gust)
+
+
+def _read_metrics(top: _Checker) -> MetricsParams:
+    c = top.table("metrics")
+    d = MetricsParams()
+    stale = c.number("stale_threshold_s", d.stale_threshold_s, ge=0)
+    warmup = c.number("warmup_s", d.warmup_s, ge=0)
+    radius = c.number("hold_radius_m", d.hold_radius_m, gt=0)
+    belief = c.number("hold_belief", d.hold_belief, gt=0)
+    if belief > 1.0:
+        c.fail(c.key("hold_belief"), f"must be in (0, 1], got {_describe(belief)}")
+    rate = c.number("sample_hz", d.sample_hz, gt=0)
+    c.finish()
+    return MetricsParams(
+        stale_threshold_s=stale,
+        warmup_s=warmup,
+        hold_radius_m=radius,
+        hold_belief=belief,
+        sample_hz=rate,
+    )
 
 
 def _read_output(top: _Checker) -> OutputSpec:
@@ -796,6 +836,7 @@ def scenario_from_dict(
     planner = _read_planner(top)
     wind = _read_wind(top)
     output = _read_output(top)
+    metrics = _read_metrics(top)
     top.finish()
     if output.snapshot_every_s is not None and output.snapshot_every_s < timing.planner_dt_s:
         top.fail(
@@ -816,6 +857,7 @@ def scenario_from_dict(
         planner=planner,
         wind=wind,
         output=output,
+        metrics=metrics,
     )
 
 
@@ -927,6 +969,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         "planner": dataclasses.asdict(scenario.planner),
         "wind": dataclasses.asdict(scenario.wind),
         "output": dataclasses.asdict(scenario.output),
+        "metrics": dataclasses.asdict(scenario.metrics),
         "agents": [dataclasses.asdict(a) for a in scenario.agents],
         "targets": [dataclasses.asdict(t) for t in scenario.targets],
         "occluders": [dataclasses.asdict(o) for o in scenario.occluders],
@@ -960,7 +1003,15 @@ def _toml_value(value: Any) -> str:
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 
-_TABLE_ORDER: tuple[str, ...] = ("map", "timing", "sensor", "planner", "wind", "output")
+_TABLE_ORDER: tuple[str, ...] = (
+    "map",
+    "timing",
+    "sensor",
+    "planner",
+    "wind",
+    "output",
+    "metrics",
+)
 _ARRAY_ORDER: tuple[str, ...] = ("agents", "targets", "occluders")
 
 

@@ -1,0 +1,143 @@
+"""Controllers, reference shaper and the flight stack (short closed-loop flights)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from models.quadrotor import CF2X, RECON
+from uavsim.control.base import CONTROLLERS, Controller, Setpoint, make_controller
+from uavsim.control.lqr import LQRController, LQRWeights
+from uavsim.control.shaper import ReferenceShaper
+from uavsim.errors import ConfigError
+from uavsim.flight import Fleet, VehicleSpec
+from uavsim.world import World
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_registry_builds_protocol_instances(name):
+    ctrl = make_controller(name, RECON)
+    assert isinstance(ctrl, Controller)
+    ctrl.reset()
+    state = ((0.0, 0.0, 10.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    w = ctrl.update(state, Setpoint((0.0, 0.0, 10.0)), 1 / 240)
+    np.testing.assert_allclose(w, RECON.hover_rotor_speed, rtol=1e-9)
+
+
+def test_unknown_controller_is_a_config_error():
+    with pytest.raises(ConfigError, match="unknown controller 'mpc'"):
+        make_controller("mpc", RECON)
+
+
+def test_control_rate_must_divide_physics_rate():
+    with World() as world:
+        with pytest.raises(ConfigError, match="control_hz=100"):
+            Fleet(world, [VehicleSpec(RECON, (0.0, 0.0, 10.0))], control_hz=100)
+        fleet = Fleet(world, [VehicleSpec(RECON, (0.0, 0.0, 10.0))], control_hz=48)
+        fleet.step(48)
+        assert fleet.positions()[0, 2] == pytest.approx(10.0, abs=1e-3)
+
+
+def test_lqr_gain_comes_from_control_lqr_and_is_decoupled():
+    ctrl = LQRController(RECON)
+    assert ctrl.K.shape == (4, 15)
+    assert ctrl.K[0, 2] > 0 and ctrl.K[2, 0] > 0 and ctrl.K[1, 1] < 0
+    assert LQRController(RECON, integral=False).K.shape == (4, 12)
+    with pytest.raises(ConfigError):
+        LQRWeights(thrust=0.0) and LQRController(RECON, weights=LQRWeights(thrust=0.0))
+
+
+def test_shaper_limits_speed_and_acceleration():
+    sh = ReferenceShaper((0.0, 0.0, 0.0), max_speed=10.0, max_accel=4.0)
+    sh.set_goal((50.0, 0.0, 0.0))
+    dt = 1 / 240
+    pos, vel, acc = [], [], []
+    for _ in range(240 * 12):
+        sp = sh.update(dt)
+        pos.append(sp.pos[0])
+        vel.append(sp.vel[0])
+        acc.append(sp.acc[0])
+    assert max(vel) <= 10.0 + 1e-9
+    assert max(abs(a) for a in acc) <= 4.0 + 1e-9
+    assert max(pos) <= 50.0 + 1e-6
+    assert pos[-1] == pytest.approx(50.0, abs=1e-6) and vel[-1] == 0.0
+
+
+def _fly(params, name, start, goal, seconds):
+    with World() as world:
+        fleet = Fleet(world, [VehicleSpec(params, start, name)])
+        fleet.set_setpoints([goal])
+        tilt, track = 0.0, []
+        for _ in range(round(seconds * 24)):
+            fleet.step(10)
+            tilt = max(tilt, float(fleet.tilts()[0]))
+            track.append(fleet.positions()[0])
+        return np.array(track), tilt
+
+
+@pytest.mark.parametrize("name", ["pid", "lqr"])
+def test_hover_holds(name):
+    track, tilt = _fly(RECON, name, (5.0, 5.0, 100.0), (5.0, 5.0, 100.0), 2.0)
+    assert np.abs(track - [5.0, 5.0, 100.0]).max() < 1e-3
+    assert tilt < 1e-3
+
+
+@pytest.mark.parametrize("name", ["pid", "lqr"])
+def test_recon_step_converges_without_flip(name):
+    track, tilt = _fly(RECON, name, (0.0, 0.0, 100.0), (20.0, 0.0, 100.0), 8.0)
+    assert math.degrees(tilt) < 35.0
+    assert np.abs(track[:, 2] - 100.0).max() < 0.1
+    assert track[:, 0].max() < 20.5
+    np.testing.assert_allclose(track[-1], [20.0, 0.0, 100.0], atol=0.1)
+
+
+@pytest.mark.parametrize("name", ["pid", "lqr"])
+def test_cf2x_hovers_and_steps_1m_without_flip(name):
+    track, tilt = _fly(CF2X, name, (1.0, 1.0, 2.0), (2.0, 1.0, 2.0), 4.0)
+    assert math.degrees(tilt) < 35.0
+    assert track[:, 2].min() > 1.9
+    np.testing.assert_allclose(track[-1], [2.0, 1.0, 2.0], atol=0.05)
+
+
+def test_fleet_api_shapes_and_setpoint_validation():
+    with World() as world:
+        specs = [(RECON, (0.0, 10.0 * i, 50.0), name) for i, name in enumerate(["pid", "lqr"])]
+        fleet = Fleet(world, specs, control_hz=120)
+        assert fleet.n == 2
+        with pytest.raises(ConfigError, match="shape"):
+            fleet.set_setpoints(np.zeros((3, 3)))
+        fleet.set_setpoints([[1.0, 0.0, 50.0], [1.0, 10.0, 50.0]])
+        fleet.step(24)
+        assert fleet.positions().shape == (2, 3)
+        assert fleet.velocities().shape == (2, 3)
+        assert fleet.quaternions().shape == (2, 4)
+        assert fleet.rotor_speeds().shape == (2, 4)
+        assert len(fleet.states()) == 2
+        assert fleet.time == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("name", ["pid", "lqr"])
+def test_unshaped_50m_step_never_flips(name):
+    with World() as world:
+        fleet = Fleet(world, [VehicleSpec(RECON, (0.0, 0.0, 100.0), name)], shaped=False)
+        fleet.set_setpoints([[50.0, 0.0, 100.0]])
+        tilt = 0.0
+        for _ in range(24 * 16):
+            fleet.step(10)
+            tilt = max(tilt, float(fleet.tilts()[0]))
+        assert math.degrees(tilt) < 35.0
+        np.testing.assert_allclose(fleet.positions()[0], [50.0, 0.0, 100.0], atol=0.5)
+
+
+def test_pid_with_derivative_terms_still_tracks():
+    from uavsim.control.pid import PIDGains
+
+    gains = PIDGains(vel_d_xy=0.05, vel_d_z=0.05, rate_d=0.02)
+    with World() as world:
+        spec = VehicleSpec(RECON, (0.0, 0.0, 50.0), "pid", options={"gains": gains})
+        fleet = Fleet(world, [spec])
+        fleet.set_setpoints([[5.0, 0.0, 50.0]])
+        fleet.step(240 * 5)
+        np.testing.assert_allclose(fleet.positions()[0], [5.0, 0.0, 50.0], atol=0.05)

@@ -1,0 +1,52 @@
+"""The ``uavsim tune`` and ``uavsim bench physics`` commands."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from uavsim import cli
+from uavsim.bench_physics import run_benchmark
+from uavsim.tune import FIGURE_KEYS
+
+
+def test_tune_json_on_a_short_flight(capsys, tmp_path):
+    rc = cli.main(["tune", "--controller", "lqr", "--quick", "--json", "--out", str(tmp_path)])
+    assert rc == 0
+    report = json.loads(capsys.readouterr().out)
+    for key in FIGURE_KEYS:
+        assert key in report
+    assert report["overshoot_m"] < 0.5
+    assert report["max_tilt_deg"] < 35.0
+    assert report["max_alt_dev_m"] < 0.1
+    assert report["settle_01m_s"] is not None
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "altitude_step.png",
+        "hover_wind.png",
+        "square_trajectory.png",
+        "step_response.png",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("argv", "word"),
+    [
+        (["tune", "--altitude", "-5"], "--altitude"),
+        (["tune", "--vehicle", "blimp"], "--vehicle"),
+        (["tune", "--controller", "mpc"], "--controller"),
+        (["tune", "--control-hz", "100"], "--control-hz"),
+    ],
+)
+def test_tune_bad_arguments_one_line_exit_2(capsys, argv, word):
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("uavsim: error:") and word in err and "\n" not in err
+
+
+def test_bench_physics_reports_both_controllers():
+    result = run_benchmark(seconds=0.2, repeats=1)
+    assert set(result) == {"pid", "lqr"}
+    for figures in result.values():
+        assert set(figures) == {"rtf_1", "rtf_10"}
+        assert figures["rtf_1"] > figures["rtf_10"] > 0

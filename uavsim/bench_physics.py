@@ -1,0 +1,151 @@
+"""``uavsim bench physics``: real-time factor of closed-loop flight.
+
+For each controller, ``n`` recon vehicles (1 and 10) fly a 20 m horizontal step at
+100 m altitude through the reference shaper, with physics and controller at 240 Hz, no
+wind (like the gym-pybullet-drones figures quoted in issue 3). The real-time factor is
+simulated seconds over wall seconds of :meth:`uavsim.flight.Fleet.step`; the median
+over ``--repeats`` fresh runs is printed. ``--baseline`` also times the PyBullet calls
+alone (read state, apply force and torque, step), the ceiling for this machine: its
+speed drifts by up to 2x over minutes here, so compare the two from the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+from models.quadrotor import RECON
+from uavsim._pybullet import pb
+from uavsim.control.base import CONTROLLERS
+from uavsim.errors import ConfigError
+from uavsim.flight import Fleet, VehicleSpec
+from uavsim.vehicle import Vehicle
+from uavsim.world import World
+
+FLEET_SIZES = (1, 10)
+
+
+def measure_rtf(
+    controller: str,
+    n_vehicles: int,
+    seconds: float = 5.0,
+    physics_hz: int = 240,
+    control_hz: int = 240,
+) -> float:
+    """Real-time factor of one closed-loop run (simulated s / wall s).
+
+    Parameters
+    ----------
+    controller : str
+        Controller name.
+    n_vehicles : int
+        Number of vehicles, spaced 10 m apart along y.
+    seconds : float
+        Simulated duration [s].
+    physics_hz, control_hz : int
+        Physics and controller rates [Hz].
+    """
+    with World(physics_hz=physics_hz) as world:
+        specs = [
+            VehicleSpec(RECON, (10.0, 10.0 + 10.0 * i, 100.0), controller)
+            for i in range(n_vehicles)
+        ]
+        fleet = Fleet(world, specs, control_hz=control_hz)
+        fleet.set_setpoints([[30.0, 10.0 + 10.0 * i, 100.0] for i in range(n_vehicles)])
+        n_steps = round(seconds * physics_hz)
+        start = time.perf_counter()
+        fleet.step(n_steps)
+        wall = time.perf_counter() - start
+    return n_steps / physics_hz / wall
+
+
+def measure_baseline_rtf(n_vehicles: int, seconds: float = 5.0, physics_hz: int = 240) -> float:
+    """Real-time factor of the PyBullet calls alone (no controller, no Python model).
+
+    Each step reads every body's pose and velocity, applies one constant force and one
+    torque, and steps the world: the ceiling any flight stack can reach on this machine
+    at this moment (the machine's speed varies, so compare against it).
+    """
+    with World(physics_hz=physics_hz) as world:
+        cid = world.client
+        bodies = [
+            Vehicle(world, RECON, (10.0, 10.0 + 10.0 * i, 100.0)).body_id
+            for i in range(n_vehicles)
+        ]
+        force = [0.0, 0.0, RECON.weight]
+        torque = [0.0, 0.0, 0.0]
+        get_pose, get_vel = pb.getBasePositionAndOrientation, pb.getBaseVelocity
+        apply_force, apply_torque = pb.applyExternalForce, pb.applyExternalTorque
+        world_frame, link_frame = pb.WORLD_FRAME, pb.LINK_FRAME
+        n_steps = round(seconds * physics_hz)
+        start = time.perf_counter()
+        for _ in range(n_steps):
+            for body in bodies:
+                pos, _quat = get_pose(body, cid)
+                get_vel(body, cid)
+                apply_force(body, -1, force, pos, world_frame, cid)
+                apply_torque(body, -1, torque, link_frame, cid)
+            pb.stepSimulation(cid)
+        wall = time.perf_counter() - start
+    return n_steps / physics_hz / wall
+
+
+def run_benchmark(
+    seconds: float = 5.0, repeats: int = 5, controllers: tuple[str, ...] | None = None
+) -> dict[str, dict[str, float]]:
+    """Median real-time factors ``{controller: {"rtf_1": ..., "rtf_10": ...}}``."""
+    if seconds <= 0:
+        raise ConfigError(f"--seconds must be > 0, got {seconds}")
+    if repeats < 1:
+        raise ConfigError(f"--repeats must be >= 1, got {repeats}")
+    names = controllers or tuple(CONTROLLERS)
+    result: dict[str, dict[str, float]] = {}
+    for name in names:
+        result[name] = {}
+        for n in FLEET_SIZES:
+            runs = [measure_rtf(name, n, seconds) for _ in range(repeats)]
+            result[name][f"rtf_{n}"] = round(statistics.median(runs), 1)
+    return result
+
+
+def run_baseline(seconds: float = 5.0, repeats: int = 5) -> dict[str, float]:
+    """Median PyBullet-calls-only real-time factors ``{"rtf_1": ..., "rtf_10": ...}``."""
+    return {
+        f"rtf_{n}": round(
+            statistics.median(measure_baseline_rtf(n, seconds) for _ in range(repeats)), 1
+        )
+        for n in FLEET_SIZES
+    }
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    """Options of ``uavsim bench physics``."""
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--seconds", type=float, default=5.0, help="simulated seconds per run (default 5)"
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=5, help="runs per figure, median printed (default 5)"
+    )
+    parser.add_argument(
+        "--baseline",
+        action="store_true",
+        help="also time the PyBullet calls alone (JSON key 'pybullet_only')",
+    )
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run the benchmark and print the medians."""
+    result: dict[str, dict[str, float]] = run_benchmark(args.seconds, args.repeats)
+    if args.baseline:
+        result["pybullet_only"] = run_baseline(args.seconds, args.repeats)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"real-time factor, 240 Hz physics and control, median of {args.repeats} runs")
+        for name, figures in result.items():
+            cells = "  ".join(f"{n} vehicle(s): {figures[f'rtf_{n}']:.1f}" for n in FLEET_SIZES)
+            print(f"  {name:4s} {cells}")
+    return 0

@@ -1,0 +1,352 @@
+"""Cascaded PID position controller, structured like PX4's multicopter stack.
+
+position P -> velocity PID (anti-windup) -> thrust vector with tilt limit -> reduced
+attitude P (tilt first, then yaw) -> body-rate PID -> mixer.
+
+* Position P gives a velocity command (plus the setpoint's velocity feedforward); its
+  horizontal norm is limited to ``max_speed`` and its vertical part to ``max_climb``.
+* Velocity PID gives an acceleration command (plus acceleration feedforward and a drag
+  feedforward on the measured ground velocity). The D term acts on the measured velocity
+  (no derivative kick on setpoint changes). Anti-windup: the integrator is frozen on an
+  axis while the thrust vector is saturated (tilt or thrust limit) and clamped to
+  ``vel_i_max``.
+* Thrust vector ``f = a_cmd + g e_z``: its horizontal part is limited so that the tilt
+  stays below ``max_tilt``. The collective thrust keeps the vertical component exact,
+  ``T = m f_z / cos(tilt)``, so altitude holds while the vehicle tilts.
+* Attitude: the error between the current and desired body z axes, expressed in the body
+  frame (``e_z x R^T z_des``, the reduced attitude of PX4), gives roll/pitch rate
+  commands; the yaw error gives a yaw-rate command.
+* Body-rate PID on angular acceleration, times the inertia, plus the gyroscopic term
+  ``omega x J omega``, gives the torques; the inverse mixer gives ``w^2``.
+
+Everything is plain-float Python (no numpy): at 240 Hz with one vehicle the controller
+must cost a few microseconds (see ``uavsim bench physics``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from models.quadrotor import GRAVITY, QuadrotorParams, VehicleState
+from uavsim.control.base import Setpoint
+
+sqrt = math.sqrt
+atan2 = math.atan2
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """Gains of the cascade (accelerations are per unit mass/inertia: vehicle-agnostic).
+
+    Attributes
+    ----------
+    pos_p_xy, pos_p_z : float
+        Position P gains [1/s].
+    vel_p_xy, vel_p_z : float
+        Velocity P gains [1/s].
+    vel_i_xy, vel_i_z : float
+        Velocity I gains [1/s^2].
+    vel_d_xy, vel_d_z : float
+        Velocity D gains [-] (on measured velocity).
+    vel_i_max : float
+        Integrator clamp [m/s^2].
+    att_p : float
+        Tilt P gain [1/s].
+    yaw_p : float
+        Yaw P gain [1/s].
+    rate_p : float
+        Roll/pitch rate P gain [1/s].
+    rate_i : float
+        Roll/pitch rate I gain [1/s^2].
+    rate_d : float
+        Roll/pitch rate D gain [-].
+    rate_i_max : float
+        Rate integrator clamp [rad/s^2].
+    yaw_rate_p : float
+        Yaw-rate P gain [1/s].
+    max_rate : float
+        Roll/pitch rate command limit [rad/s].
+    max_yaw_rate : float
+        Yaw-rate command limit [rad/s].
+    max_climb : float
+        Vertical speed limit [m/s].
+    """
+
+    pos_p_xy: float = 1.2
+    pos_p_z: float = 1.5
+    vel_p_xy: float = 4.0
+    vel_p_z: float = 4.0
+    vel_i_xy: float = 0.9
+    vel_i_z: float = 2.0
+    vel_d_xy: float = 0.0
+    vel_d_z: float = 0.0
+    vel_i_max: float = 3.0
+    att_p: float = 10.0
+    yaw_p: float = 2.5
+    rate_p: float = 28.0
+    rate_i: float = 4.0
+    rate_d: float = 0.0
+    rate_i_max: float = 3.0
+    yaw_rate_p: float = 8.0
+    max_rate: float = 4.0
+    max_yaw_rate: float = 1.5
+    max_climb: float = 3.0
+
+
+#: Default gains by vehicle preset name. The recon gains are a rounded, more
+#: conservative version of ``uavsim tune --optimize`` (which pushed the rate gain to ~46,
+#: too close to the 40 ms motor lag for comfort: 28 keeps ~40 deg phase margin).
+DEFAULT_PID_GAINS: dict[str, PIDGains] = {
+    "recon": PIDGains(),
+    "cf2x": PIDGains(
+        pos_p_xy=1.5, vel_p_xy=3.0, att_p=10.0, rate_p=30.0, yaw_rate_p=10.0, max_climb=1.0
+    ),
+}
+
+
+class PIDController:
+    """Cascaded PID controller for one vehicle (see the module docstring).
+
+    Parameters
+    ----------
+    params : QuadrotorParams
+        Vehicle parameters (mass, inertia, mixer, limits).
+    gains : PIDGains, optional
+        Gains; default ``DEFAULT_PID_GAINS[params.name]`` or ``PIDGains()``.
+    max_speed : float, optional
+        Horizontal speed limit [m/s]; default ``params.max_speed``.
+    max_tilt : float, optional
+        Tilt limit [rad]; default ``params.max_tilt``.
+    """
+
+    def __init__(
+        self,
+        params: QuadrotorParams,
+        gains: PIDGains | None = None,
+        max_speed: float | None = None,
+        max_tilt: float | None = None,
+    ) -> None:
+        self.params = params
+        self.gains = gains or DEFAULT_PID_GAINS.get(params.name, PIDGains())
+        self.max_speed = params.max_speed if max_speed is None else float(max_speed)
+        self.max_tilt = params.max_tilt if max_tilt is None else float(max_tilt)
+        p, g = params, self.gains
+        a = p.arm / math.sqrt(2.0)
+        # Everything update() needs, as one tuple of floats (one unpack per call).
+        self._c = (
+            p.mass,
+            p.ixx,
+            p.iyy,
+            p.izz,
+            1.0 / (4.0 * p.kf),
+            1.0 / (4.0 * p.kf * a),
+            1.0 / (4.0 * p.km),
+            p.max_rotor_speed**2,
+            math.tan(self.max_tilt),
+            p.drag_linear / p.mass,
+            p.drag_quadratic / p.mass,
+            p.max_thrust / p.mass,
+            self.max_speed,
+        )
+        self._use_d = bool(g.vel_d_xy or g.vel_d_z or g.rate_d)
+        self._g = (
+            g.pos_p_xy,
+            g.pos_p_z,
+            g.vel_p_xy,
+            g.vel_p_z,
+            g.vel_i_xy,
+            g.vel_i_z,
+            g.vel_d_xy,
+            g.vel_d_z,
+            g.vel_i_max,
+            g.att_p,
+            g.yaw_p,
+            g.rate_p,
+            g.rate_i,
+            g.rate_d,
+            g.rate_i_max,
+            g.yaw_rate_p,
+            g.max_rate,
+            g.max_yaw_rate,
+            g.max_climb,
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the integrators and forget the previous measurement."""
+        self._iv = [0.0, 0.0, 0.0]
+        self._ir = [0.0, 0.0]
+        self._last: tuple[float, ...] | None = None
+
+    def update(self, state: VehicleState, setpoint: Setpoint, dt: float) -> list[float]:
+        """Rotor-speed commands [rad/s] for one control period ``dt`` [s].
+
+        ``state`` may be any 4-sequence in :class:`VehicleState` field order and
+        ``setpoint`` a :class:`Setpoint` or a position ``(x, y, z)``.
+        """
+        m, ixx, iyy, izz, i4kf, i4kfa, i4km, w2max, tan_tilt, c1m, c2m, amax, vmax = self._c
+        (
+            kp_xy,
+            kp_z,
+            kv_xy,
+            kv_z,
+            ki_xy,
+            ki_z,
+            kd_xy,
+            kd_z,
+            imax,
+            katt,
+            kyaw,
+            krate,
+            kirate,
+            kdrate,
+            rimax,
+            kyrate,
+            mr,
+            myr,
+            vzmax,
+        ) = self._g
+        if type(setpoint) is not Setpoint:
+            setpoint = Setpoint(tuple(setpoint))
+        (px, py, pz), (vx, vy, vz), (qx, qy, qz, qw), (ox, oy, oz) = state
+        (rx, ry, rz), (fvx, fvy, fvz), (fax, fay, faz), yaw_sp = setpoint
+
+        # Rotation matrix body->world from the quaternion.
+        xx, yy, zz = qx * qx, qy * qy, qz * qz
+        xy, xz, yz = qx * qy, qx * qz, qy * qz
+        wx, wy, wz = qw * qx, qw * qy, qw * qz
+        r00, r01, r02 = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)
+        r10, r11, r12 = 2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)
+        r20, r21, r22 = 2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)
+        # Body rates = R^T omega_world.
+        wp = r00 * ox + r10 * oy + r20 * oz
+        wq = r01 * ox + r11 * oy + r21 * oz
+        wr = r02 * ox + r12 * oy + r22 * oz
+
+        # Position P -> velocity command, with speed limits.
+        cvx = fvx + kp_xy * (rx - px)
+        cvy = fvy + kp_xy * (ry - py)
+        cvz = fvz + kp_z * (rz - pz)
+        h2 = cvx * cvx + cvy * cvy
+        if h2 > vmax * vmax:
+            k = vmax / sqrt(h2)
+            cvx *= k
+            cvy *= k
+        cvz = vzmax if cvz > vzmax else (-vzmax if cvz < -vzmax else cvz)
+
+        # Velocity PID -> acceleration command (D on measurement, drag feedforward).
+        evx, evy, evz = cvx - vx, cvy - vy, cvz - vz
+        iv = self._iv
+        drag = c1m + c2m * sqrt(vx * vx + vy * vy + vz * vz)
+        fx = fax + kv_xy * evx + iv[0] + drag * vx
+        fy = fay + kv_xy * evy + iv[1] + drag * vy
+        fz = faz + kv_z * evz + iv[2] + drag * vz + GRAVITY
+        dp = dq = 0.0
+        if self._use_d:
+            # D on measurement needs the previous sample (skipped when all D gains are 0).
+            last = self._last
+            self._last = (vx, vy, vz, wp, wq)
+            if last is not None:
+                inv_dt = 1.0 / dt
+                fx -= kd_xy * (vx - last[0]) * inv_dt
+                fy -= kd_xy * (vy - last[1]) * inv_dt
+                fz -= kd_z * (vz - last[2]) * inv_dt
+                dp = (wp - last[3]) * inv_dt
+                dq = (wq - last[4]) * inv_dt
+
+        # Thrust vector limits: vertical in (0.1 g, a_max], horizontal within the tilt.
+        sat_z = False
+        if fz < 0.1 * GRAVITY:
+            fz, sat_z = 0.1 * GRAVITY, True
+        elif fz > amax:
+            fz, sat_z = amax, True
+        h2 = fx * fx + fy * fy
+        hmax = fz * tan_tilt
+        sat_xy = h2 > hmax * hmax
+        if sat_xy:
+            k = hmax / sqrt(h2)
+            fx *= k
+            fy *= k
+        else:
+            # Anti-windup: conditional integration (frozen while saturated) + clamping.
+            i0 = iv[0] + ki_xy * evx * dt
+            i1 = iv[1] + ki_xy * evy * dt
+            iv[0] = imax if i0 > imax else (-imax if i0 < -imax else i0)
+            iv[1] = imax if i1 > imax else (-imax if i1 < -imax else i1)
+        if not sat_z:
+            i2 = iv[2] + ki_z * evz * dt
+            iv[2] = imax if i2 > imax else (-imax if i2 < -imax else i2)
+
+        # Collective thrust keeps the vertical acceleration exact while tilted.
+        thrust = m * fz / (r22 if r22 > 0.5 else 0.5)
+
+        # Reduced attitude: desired z axis in the body frame -> roll/pitch rate commands.
+        fn = katt / sqrt(fx * fx + fy * fy + fz * fz)
+        cq = (r00 * fx + r10 * fy + r20 * fz) * fn
+        cp = -(r01 * fx + r11 * fy + r21 * fz) * fn
+        cp = mr if cp > mr else (-mr if cp < -mr else cp)
+        cq = mr if cq > mr else (-mr if cq < -mr else cq)
+        eyaw = yaw_sp - atan2(r10, r00)
+        if eyaw > _PI or eyaw < -_PI:
+            eyaw = (eyaw + _PI) % _TWO_PI - _PI
+        cr = kyaw * eyaw
+        cr = myr if cr > myr else (-myr if cr < -myr else cr)
+
+        # Body-rate PID -> angular acceleration -> torque (+ gyroscopic term).
+        ir = self._ir
+        ep, eq = cp - wp, cq - wq
+        i0 = ir[0] + kirate * ep * dt
+        i1 = ir[1] + kirate * eq * dt
+        i0 = rimax if i0 > rimax else (-rimax if i0 < -rimax else i0)
+        i1 = rimax if i1 > rimax else (-rimax if i1 < -rimax else i1)
+        ir[0], ir[1] = i0, i1
+        tx = ixx * (krate * ep + i0 - kdrate * dp) + (izz - iyy) * wq * wr
+        ty = iyy * (krate * eq + i1 - kdrate * dq) + (ixx - izz) * wp * wr
+        tz = izz * kyrate * (cr - wr)
+
+        # Inverse mixer (inlined: see mix()).
+        t = thrust * i4kf
+        x = tx * i4kfa
+        y = ty * i4kfa
+        z = tz * i4km
+        s0 = t + x - y - z
+        s1 = t + x + y + z
+        s2 = t - x + y - z
+        s3 = t - x - y + z
+        if 0.0 <= s0 <= w2max and 0.0 <= s1 <= w2max and 0.0 <= s2 <= w2max and 0.0 <= s3 <= w2max:
+            return [sqrt(s0), sqrt(s1), sqrt(s2), sqrt(s3)]
+        return mix(thrust, tx, ty, tz, i4kf, i4kfa, i4km, w2max)
+
+
+def mix(
+    thrust: float,
+    tx: float,
+    ty: float,
+    tz: float,
+    i4kf: float,
+    i4kfa: float,
+    i4km: float,
+    w2max: float,
+) -> list[float]:
+    """Inverse mixer: wrench -> rotor speeds [rad/s], each clipped to ``[0, w_max]``.
+
+    ``i4kf = 1/(4 kf)``, ``i4kfa = 1/(4 kf a)`` with ``a = arm/sqrt(2)``,
+    ``i4km = 1/(4 km)``, ``w2max = w_max^2``. The mixer columns are orthogonal, so the
+    inverse is the transpose scaled per row (see ``QuadrotorParams.mixer``).
+    """
+    t = thrust * i4kf
+    x = tx * i4kfa
+    y = ty * i4kfa
+    z = tz * i4km
+    s0 = t + x - y - z
+    s1 = t + x + y + z
+    s2 = t - x + y - z
+    s3 = t - x - y + z
+    s0 = 0.0 if s0 < 0.0 else (w2max if s0 > w2max else s0)
+    s1 = 0.0 if s1 < 0.0 else (w2max if s1 > w2max else s1)
+    s2 = 0.0 if s2 < 0.0 else (w2max if s2 > w2max else s2)
+    s3 = 0.0 if s3 < 0.0 else (w2max if s3 > w2max else s3)
+    return [sqrt(s0), sqrt(s1), sqrt(s2), sqrt(s3)]

@@ -1,0 +1,325 @@
+"""The flight stack: vehicles, their controllers and reference shapers, stepped together.
+
+Typical use from a mission loop::
+
+    with World(width=600, height=400) as world:
+        fleet = Fleet(world, [VehicleSpec(RECON, (50, 50, 100), "pid")], control_hz=240)
+        for tick in range(n_ticks):
+            fleet.set_setpoints(waypoints)          # (n, 3) array, metres, world ENU
+            fleet.step(world.physics_hz // 4)       # 0.25 s of physics
+            xyz = fleet.positions()                 # (n, 3) array
+
+Each physics step the fleet reads every vehicle's state from PyBullet, runs each
+vehicle's controller when its control period has elapsed (controller rates must divide
+the physics rate), advances the motors, applies rotor, drag and wind forces, and calls
+``stepSimulation`` once.
+
+Setpoints are positions; with ``shaped=True`` (default) each vehicle's reference moves
+towards its setpoint with the vehicle's speed/acceleration limits
+(:class:`~uavsim.control.shaper.ReferenceShaper`), so large waypoint jumps never flip a
+vehicle; with ``shaped=False`` the controller gets the raw position (its own velocity
+and tilt limits still apply).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from models.quadrotor import QuadrotorParams, VehicleState
+from models.wind import WindField, WindModel
+from uavsim._pybullet import pb
+from uavsim.control.base import Controller, Setpoint, make_controller
+from uavsim.control.shaper import ReferenceShaper
+from uavsim.errors import ConfigError
+from uavsim.vehicle import Vehicle
+from uavsim.world import World
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """One vehicle of a fleet.
+
+    Attributes
+    ----------
+    params : QuadrotorParams
+        Vehicle parameters.
+    start : tuple of 3 floats
+        Start position, world ENU [m]; the vehicle starts hovering there.
+    controller : str
+        Controller name (a key of :data:`uavsim.control.base.CONTROLLERS`).
+    control_hz : int or None
+        Controller rate [Hz]; ``None`` uses the fleet's ``control_hz``.
+    options : dict
+        Keyword options for the controller constructor (gains, weights...).
+    yaw : float
+        Heading [rad], held throughout.
+    """
+
+    params: QuadrotorParams
+    start: tuple[float, float, float]
+    controller: str = "pid"
+    control_hz: int | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+    yaw: float = 0.0
+
+
+def check_rate(physics_hz: int, control_hz: int, name: str = "control_hz") -> int:
+    """Physics steps per control period; raises ConfigError unless the rate divides.
+
+    Parameters
+    ----------
+    physics_hz : int
+        Physics rate [Hz].
+    control_hz : int
+        Controller rate [Hz].
+    name : str
+        Argument name quoted in the error message.
+    """
+    if int(control_hz) != control_hz or control_hz <= 0:
+        raise ConfigError(f"{name} must be a positive integer, got {control_hz}")
+    if physics_hz % int(control_hz):
+        raise ConfigError(
+            f"{name}={control_hz} Hz must divide the physics rate {physics_hz} Hz "
+            f"(e.g. {', '.join(str(d) for d in _divisors(physics_hz)[-5:])})"
+        )
+    return physics_hz // int(control_hz)
+
+
+def _divisors(n: int) -> list[int]:
+    return [d for d in range(1, n + 1) if n % d == 0]
+
+
+class _Agent:
+    """Per-vehicle bookkeeping of the fleet (vehicle, controller, shaper, counters)."""
+
+    __slots__ = (
+        "apply",
+        "body",
+        "controller",
+        "countdown",
+        "divider",
+        "dt_ctrl",
+        "setpoint",
+        "shape",
+        "shaper",
+        "update",
+        "vehicle",
+        "w_cmd",
+        "yaw",
+    )
+
+    def __init__(
+        self, vehicle: Vehicle, controller: Controller, divider: int, dt_ctrl: float
+    ) -> None:
+        self.vehicle = vehicle
+        self.controller = controller
+        self.divider = divider
+        self.countdown = 0
+        self.dt_ctrl = dt_ctrl
+        self.w_cmd = list(vehicle.rotor_speeds)
+        self.shaper: ReferenceShaper | None = None
+        self.setpoint: Setpoint | None = None
+        self.yaw = 0.0
+        # Bound methods and ids cached for the step loop (saves attribute look-ups).
+        self.body = vehicle.body_id
+        self.update = controller.update
+        self.apply = vehicle.apply_forces
+        self.shape: Any = None
+
+
+class Fleet:
+    """Vehicles flown together in one :class:`~uavsim.world.World`.
+
+    Parameters
+    ----------
+    world : World
+        The world (physics rate ``world.physics_hz``).
+    specs : sequence of VehicleSpec or (params, start, controller) tuples
+        The vehicles.
+    control_hz : int
+        Default controller rate [Hz]; must divide ``world.physics_hz``.
+    shaped : bool
+        Feed the controllers through a reference shaper (see the module docstring).
+    wind : WindModel, optional
+        Wind applied to every vehicle (independent gusts per vehicle).
+    rng : numpy.random.Generator, optional
+        Randomness for the gusts; required when ``wind`` has gusts.
+
+    Raises
+    ------
+    ConfigError
+        An unknown controller name, or a controller rate that does not divide the
+        physics rate.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        specs: Sequence[VehicleSpec | tuple[Any, ...]],
+        control_hz: int = 240,
+        shaped: bool = True,
+        wind: WindModel | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        if not specs:
+            raise ConfigError("a fleet needs at least one vehicle")
+        self.world = world
+        self.shaped = shaped
+        self._cid = world.client
+        check_rate(world.physics_hz, control_hz, "control_hz")
+        self.specs: list[VehicleSpec] = [
+            s if isinstance(s, VehicleSpec) else VehicleSpec(*s) for s in specs
+        ]
+        self._agents: list[_Agent] = []
+        for spec in self.specs:
+            hz = control_hz if spec.control_hz is None else spec.control_hz
+            divider = check_rate(world.physics_hz, hz, "control_hz")
+            vehicle = Vehicle(world, spec.params, spec.start, yaw=spec.yaw)
+            ctrl = make_controller(spec.controller, spec.params, **spec.options)
+            agent = _Agent(vehicle, ctrl, divider, divider * world.dt)
+            agent.yaw = spec.yaw
+            if shaped:
+                # Plan the reference at ~48 Hz whatever the control rate (see shaper).
+                agent.shaper = ReferenceShaper(
+                    spec.start,
+                    spec.params.max_speed,
+                    spec.params.max_accel,
+                    plan_every=max(1, round(world.physics_hz / divider / 48)),
+                )
+                agent.shape = agent.shaper.update
+            agent.setpoint = Setpoint(tuple(float(c) for c in spec.start), yaw=spec.yaw)
+            self._agents.append(agent)
+        self._wind: WindField | None = None
+        self._wind_block: list[list[list[float]]] = []
+        self._wind_index = 0
+        if wind is not None and not wind.is_calm:
+            if rng is None and any(wind.sigma):
+                raise ConfigError("wind with gusts needs an rng (numpy.random.Generator)")
+            self._wind = WindField(
+                wind, len(self._agents), world.dt, rng or np.random.default_rng(0)
+            )
+        self._states: list[VehicleState] = [a.vehicle.read_state() for a in self._agents]
+
+    # ----------------------------------------------------------------- inputs
+    @property
+    def n(self) -> int:
+        """Number of vehicles."""
+        return len(self._agents)
+
+    @property
+    def controllers(self) -> list[Controller]:
+        """The controller of each vehicle (e.g. to inspect or reset)."""
+        return [a.controller for a in self._agents]
+
+    @property
+    def vehicles(self) -> list[Vehicle]:
+        """The :class:`~uavsim.vehicle.Vehicle` objects (body ids, rotor speeds)."""
+        return [a.vehicle for a in self._agents]
+
+    def set_setpoints(self, positions: ArrayLike) -> None:
+        """Set every vehicle's target position.
+
+        Parameters
+        ----------
+        positions : array_like, shape (n, 3)
+            Targets, world ENU [m], one row per vehicle in spec order.
+        """
+        pos = np.asarray(positions, dtype=float)
+        if pos.shape != (self.n, 3):
+            raise ConfigError(f"setpoints must have shape ({self.n}, 3), got {pos.shape}")
+        if not np.all(np.isfinite(pos)):
+            raise ConfigError("setpoints must be finite")
+        for agent, row in zip(self._agents, pos.tolist(), strict=True):
+            if agent.shaper is not None:
+                agent.shaper.set_goal(row)
+            else:
+                agent.setpoint = Setpoint((row[0], row[1], row[2]), yaw=agent.yaw)
+
+    def set_setpoint(self, index: int, position: Sequence[float]) -> None:
+        """Set one vehicle's target position [m] (see :meth:`set_setpoints`)."""
+        agent = self._agents[index]
+        row = [float(c) for c in position]
+        if agent.shaper is not None:
+            agent.shaper.set_goal(row)
+        else:
+            agent.setpoint = Setpoint((row[0], row[1], row[2]), yaw=agent.yaw)
+
+    # ------------------------------------------------------------------ step
+    def step(self, n_steps: int = 1) -> None:
+        """Advance the physics by ``n_steps`` steps, running controllers at their rates."""
+        if n_steps < 0:
+            raise ValueError("n_steps must be >= 0")
+        cid = self._cid
+        agents = self._agents
+        get_pose = pb.getBasePositionAndOrientation
+        get_vel = pb.getBaseVelocity
+        step_sim = pb.stepSimulation
+        wind_field = self._wind
+        winds: list[list[float]] | None = None
+        for _ in range(n_steps):
+            if wind_field is not None:
+                if self._wind_index >= len(self._wind_block):
+                    self._wind_block = wind_field.next_block(2400).tolist()
+                    self._wind_index = 0
+                winds = self._wind_block[self._wind_index]
+                self._wind_index += 1
+            for i, agent in enumerate(agents):
+                body = agent.body
+                pos, quat = get_pose(body, cid)
+                vel, omega = get_vel(body, cid)
+                if agent.countdown == 0:
+                    # A plain tuple in VehicleState field order: controllers unpack it
+                    # positionally, and building the NamedTuple every step costs ~0.8 us.
+                    if agent.shape is not None:
+                        agent.setpoint = agent.shape(agent.dt_ctrl, agent.yaw)
+                    agent.w_cmd = agent.update(
+                        (pos, vel, quat, omega), agent.setpoint, agent.dt_ctrl
+                    )
+                    agent.countdown = agent.divider
+                agent.countdown -= 1
+                agent.apply(pos, quat, vel, agent.w_cmd, None if winds is None else winds[i])
+            step_sim(cid)
+        self.world.advance_clock(n_steps)
+        if n_steps:
+            self._states = [a.vehicle.read_state() for a in agents]
+
+    # ---------------------------------------------------------------- outputs
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self.world.time
+
+    def states(self) -> list[VehicleState]:
+        """Each vehicle's state after the last step (see :class:`VehicleState`)."""
+        return list(self._states)
+
+    def positions(self) -> NDArray[np.float64]:
+        """Positions, world ENU [m], shape (n, 3)."""
+        return np.array([s.pos for s in self._states])
+
+    def velocities(self) -> NDArray[np.float64]:
+        """Velocities, world [m/s], shape (n, 3)."""
+        return np.array([s.vel for s in self._states])
+
+    def quaternions(self) -> NDArray[np.float64]:
+        """Attitudes ``(x, y, z, w)``, shape (n, 4)."""
+        return np.array([s.quat for s in self._states])
+
+    def tilts(self) -> NDArray[np.float64]:
+        """Tilt of each body z axis from the vertical [rad], shape (n,)."""
+        q = self.quaternions()
+        zz = 1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2)
+        return np.arccos(np.clip(zz, -1.0, 1.0))
+
+    def references(self) -> NDArray[np.float64]:
+        """Current (shaped) reference positions [m], shape (n, 3)."""
+        return np.array([a.setpoint.pos for a in self._agents])
+
+    def rotor_speeds(self) -> NDArray[np.float64]:
+        """Current rotor speeds [rad/s], shape (n, 4)."""
+        return np.array([a.vehicle.rotor_speeds for a in self._agents])

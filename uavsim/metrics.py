@@ -1,0 +1,319 @@
+"""Surveillance metrics of a mission, computed online (issue 5).
+
+A :class:`MetricsTracker` is updated by the mission loop once per planner tick, right
+after the planner has fused that tick's observations, and turned into the
+``metrics.json`` entries by :meth:`MetricsTracker.summary`. Every quantity refers to
+the planner's tick times ``t_n = n dt`` (``n = 0 .. N-1``, ``dt`` the planner period),
+the times at which the sensors look.
+
+Coverage
+    ``coverage_fraction``: share of cells that were inside a visible footprint (or given
+    a positive score) at least once; ``time_to_50pct_coverage_s`` /
+    ``time_to_90pct_coverage_s``: the first tick time at which that share reached 50 % /
+    90 % (``null`` if never).
+Idleness
+    The idleness of a cell at tick ``n`` is ``(n - l) dt`` where ``l`` is the last tick
+    (``<= n``) at which it was observed, and ``l = 0`` before its first observation (the
+    mission start). ``mean_idleness_s`` is its mean over cells and ticks;
+    ``worst_idleness_s`` its maximum over cells and over the ticks at or after the
+    warm-up (``metrics.warmup_s``); ``stale_fraction`` the share of cell-ticks whose
+    idleness exceeds ``metrics.stale_threshold_s``.
+Targets
+    ``detection_latency_s``: per target the time of its first detection; the summary is
+    the mean over targets, an undetected target counting as the mission duration
+    (right-censored; ``targets_detected`` says how many were). A target is *held* at a
+    tick when the fused belief ``m_t`` reaches ``metrics.hold_belief`` somewhere within
+    ``metrics.hold_radius_m`` of its true position; ``target_hold_fraction`` is the mean
+    over targets of the share of the ticks the target is on the map during which it is
+    held. ``tracking_error_m``: at held ticks, the distance from the true position to
+    the centre of the cell of highest ``m_t`` in that disc, averaged over all held
+    target-ticks (``null`` if never held).
+Map quality
+    ``brier_score``: mean over cells of ``(q_t - o)^2``, ``q_t`` the pignistic map and
+    ``o`` the true occupancy (1 on the cells holding a target on the map, else 0),
+    averaged over samples taken every ``1 / metrics.sample_hz`` seconds (a full-grid
+    pass, ~1 ms on 580 x 380 cells, so it is sampled rather than computed each tick).
+
+Cost per tick: coverage and idleness are exact yet touch only the cells inside the
+tick's score windows. Between two observations of a cell at ticks ``a < b`` its
+idleness takes the values ``1 .. g-1`` (``g = b - a``) in ticks, so the tracker adds
+``g (g-1) / 2`` to the idleness sum, ``max(0, g - s)`` to the stale count
+(``s = floor(threshold / dt) + 1``, the first stale value) and ``g - 1`` to the worst
+when tick ``b - 1`` is past the warm-up; :meth:`MetricsTracker.summary` closes every
+cell's last interval with one full-grid pass. Targets cost a small disc per target.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from models.grid import Grid
+from models.sensor import ScoreWindow
+
+__all__ = ["MetricsParams", "MetricsTracker"]
+
+
+@dataclass(frozen=True)
+class MetricsParams:
+    """Options of the surveillance metrics.
+
+    Attributes
+    ----------
+    stale_threshold_s : float
+        Idleness above which a cell counts as stale [s].
+    warmup_s : float
+        Ticks before this time are left out of ``worst_idleness_s`` [s].
+    hold_radius_m : float
+        A target is held when the belief reaches ``hold_belief`` within this distance of
+        its true position [m].
+    hold_belief : float
+        Fused basic belief ``m_t`` that counts as holding a target [-], in (0, 1].
+    sample_hz : float
+        Rate of the full-grid samples of the Brier score [Hz].
+    """
+
+    stale_threshold_s: float = 60.0
+    warmup_s: float = 30.0
+    hold_radius_m: float = 10.0
+    hold_belief: float = 0.3
+    sample_hz: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.stale_threshold_s >= 0:
+            raise ValueError(f"stale_threshold_s: must be >= 0, got {self.stale_threshold_s!r}")
+        if not self.warmup_s >= 0:
+            raise ValueError(f"warmup_s: must be >= 0, got {self.warmup_s!r}")
+        if not self.hold_radius_m > 0:
+            raise ValueError(f"hold_radius_m: must be > 0, got {self.hold_radius_m!r}")
+        if not 0.0 < self.hold_belief <= 1.0:
+            raise ValueError(f"hold_belief: must be in (0, 1], got {self.hold_belief!r}")
+        if not self.sample_hz > 0:
+            raise ValueError(f"sample_hz: must be > 0, got {self.sample_hz!r}")
+
+
+class MetricsTracker:
+    """Online surveillance metrics of one mission.
+
+    Parameters
+    ----------
+    grid : Grid
+        The map grid.
+    n_targets : int
+        Number of ground targets.
+    dt_s : float
+        Planner period [s].
+    params : MetricsParams, optional
+        Thresholds and rates.
+
+    Notes
+    -----
+    Call :meth:`update` once per tick, in tick order starting at 0, then
+    :meth:`summary` once.
+    """
+
+    def __init__(
+        self, grid: Grid, n_targets: int, dt_s: float, params: MetricsParams | None = None
+    ) -> None:
+        if not dt_s > 0:
+            raise ValueError(f"dt_s: must be > 0, got {dt_s!r}")
+        if int(n_targets) != n_targets or n_targets < 0:
+            raise ValueError(f"n_targets: must be a non-negative integer, got {n_targets!r}")
+        self.grid = grid
+        self.dt_s = float(dt_s)
+        self.params = params if params is not None else MetricsParams()
+        self.n_targets = int(n_targets)
+        self._cells = grid.rows * grid.cols
+        self._last = np.zeros(grid.shape, dtype=np.int64)
+        self._ever = np.zeros(grid.shape, dtype=bool)
+        self._covered = 0
+        self._t50: float | None = None
+        self._t90: float | None = None
+        # first stale idleness in ticks; the small tolerance absorbs 60 / 0.2 = 299.99..
+        self._stale_from = math.floor(self.params.stale_threshold_s / self.dt_s + 1e-9) + 1
+        self._warmup_tick = math.ceil(self.params.warmup_s / self.dt_s - 1e-9)
+        self._idle_sum = 0
+        self._stale_count = 0
+        self._worst = 0
+        self._ticks = 0
+        self._first_detection: list[int | None] = [None] * self.n_targets
+        self._alive_ticks = np.zeros(self.n_targets, dtype=np.int64)
+        self._held_ticks = np.zeros(self.n_targets, dtype=np.int64)
+        self._error_sum = 0.0
+        self._error_count = 0
+        self._sample_every = max(1, round(1.0 / (self.params.sample_hz * self.dt_s)))
+        self._brier_sum = 0.0
+        self._brier_count = 0
+        self._finished = False
+
+    # ----------------------------------------------------------------- update
+    def update(
+        self,
+        tick: int,
+        scores: Sequence[ScoreWindow],
+        m_t: np.ndarray,
+        m_f: np.ndarray,
+        targets_xy: np.ndarray,
+        alive: np.ndarray,
+        detected: np.ndarray,
+    ) -> None:
+        """Account for one tick.
+
+        Parameters
+        ----------
+        tick : int
+            Tick index ``n`` (0, 1, ...), one call per tick, in order.
+        scores : sequence of ScoreWindow
+            Every agent's observation of this tick (their ``observed`` cells count).
+        m_t, m_f : ndarray, shape (rows, cols)
+            The fused map after this tick's observations.
+        targets_xy : ndarray, shape (n_targets, 2)
+            True target positions [m].
+        alive : ndarray of bool, shape (n_targets,)
+            Targets still on the map.
+        detected : ndarray of bool, shape (n_targets,)
+            Targets some agent detected at this tick.
+        """
+        if self._finished:
+            raise RuntimeError("update: the tracker is already summarised")
+        if tick != self._ticks:
+            raise ValueError(f"tick: expected {self._ticks} (ticks in order), got {tick}")
+        self._observe(tick, scores)
+        self._track_targets(tick, m_t, np.asarray(targets_xy), np.asarray(alive), detected)
+        if tick % self._sample_every == 0:
+            self._sample_brier(m_t, m_f, np.asarray(targets_xy), np.asarray(alive))
+        self._ticks += 1
+
+    def _observe(self, tick: int, scores: Sequence[ScoreWindow]) -> None:
+        worst_ok = tick - 1 >= self._warmup_tick
+        for sw in scores:
+            w = sw.window
+            if w.is_empty:
+                continue
+            last = self._last[w.slices]
+            fresh = sw.observed & (last != tick)
+            if not fresh.any():
+                continue
+            gaps = tick - last[fresh]
+            self._accumulate(gaps, worst_ok)
+            last[fresh] = tick
+            ever = self._ever[w.slices]
+            new = fresh & ~ever
+            n_new = int(np.count_nonzero(new))
+            if n_new:
+                ever |= new
+                self._covered += n_new
+                share = self._covered / self._cells
+                t = tick * self.dt_s
+                if self._t50 is None and share >= 0.5:
+                    self._t50 = t
+                if self._t90 is None and share >= 0.9:
+                    self._t90 = t
+
+    def _accumulate(self, gaps: np.ndarray, worst_ok: bool) -> None:
+        """Add intervals of ``gaps`` ticks between observations to the idleness sums."""
+        if gaps.size == 0:
+            return
+        self._idle_sum += int(np.sum(gaps * (gaps - 1) // 2))
+        self._stale_count += int(np.sum(np.maximum(gaps - self._stale_from, 0)))
+        if worst_ok:
+            self._worst = max(self._worst, int(gaps.max()) - 1)
+
+    def _track_targets(
+        self,
+        tick: int,
+        m_t: np.ndarray,
+        targets_xy: np.ndarray,
+        alive: np.ndarray,
+        detected: np.ndarray,
+    ) -> None:
+        grid = self.grid
+        radius = self.params.hold_radius_m
+        for k in range(self.n_targets):
+            if detected[k] and self._first_detection[k] is None:
+                self._first_detection[k] = tick
+            if not alive[k]:
+                continue
+            xy = targets_xy[k]
+            if not np.all(np.isfinite(xy)):
+                continue
+            self._alive_ticks[k] += 1
+            win = grid.window(xy, radius)
+            if win.is_empty:
+                continue
+            disc = grid.disc_mask(xy, radius, win)
+            values = np.where(disc, m_t[win.slices], -1.0)
+            flat = int(np.argmax(values))
+            if values.flat[flat] >= self.params.hold_belief:
+                self._held_ticks[k] += 1
+                i, j = divmod(flat, win.shape[1])
+                cx, cy = grid.center_of(win.i0 + i, win.j0 + j)
+                self._error_sum += math.hypot(cx - float(xy[0]), cy - float(xy[1]))
+                self._error_count += 1
+
+    def _sample_brier(
+        self, m_t: np.ndarray, m_f: np.ndarray, targets_xy: np.ndarray, alive: np.ndarray
+    ) -> None:
+        q = m_t - m_f
+        q += 1.0
+        q *= 0.5
+        total = float(np.vdot(q, q))
+        cells = {
+            self.grid.cell_of(targets_xy[k])
+            for k in range(self.n_targets)
+            if alive[k] and np.all(np.isfinite(targets_xy[k]))
+        }
+        for i, j in cells:
+            # (q - 1)^2 instead of q^2 on the occupied cells
+            total += 1.0 - 2.0 * float(q[i, j])
+        self._brier_sum += total / self._cells
+        self._brier_count += 1
+
+    # ---------------------------------------------------------------- summary
+    def summary(self) -> dict[str, Any]:
+        """The metrics of the mission so far, as ``metrics.json`` entries.
+
+        Closes every cell's last idleness interval (one full-grid pass); call once,
+        after the last :meth:`update`.
+
+        Returns
+        -------
+        dict
+            Keys described in the module docstring; undefined values are ``None``.
+        """
+        if self._finished:
+            raise RuntimeError("summary: already called")
+        self._finished = True
+        n = self._ticks
+        if n > 0:
+            self._accumulate((n - self._last).ravel(), n - 1 >= self._warmup_tick)
+        cell_ticks = self._cells * max(n, 1)
+        duration = n * self.dt_s
+        latencies = [None if f is None else f * self.dt_s for f in self._first_detection]
+        censored = [duration if v is None else v for v in latencies]
+        hold = [
+            float(h / a) if a > 0 else None
+            for h, a in zip(self._held_ticks, self._alive_ticks, strict=True)
+        ]
+        hold_known = [h for h in hold if h is not None]
+        return {
+            "coverage_fraction": self._covered / self._cells,
+            "time_to_50pct_coverage_s": self._t50,
+            "time_to_90pct_coverage_s": self._t90,
+            "mean_idleness_s": self._idle_sum * self.dt_s / cell_ticks,
+            "worst_idleness_s": self._worst * self.dt_s if n - 1 >= self._warmup_tick else None,
+            "stale_fraction": self._stale_count / cell_ticks,
+            "stale_threshold_s": self.params.stale_threshold_s,
+            "detection_latency_s": float(np.mean(censored)) if censored else None,
+            "detection_latency_per_target_s": latencies,
+            "target_hold_fraction": float(np.mean(hold_known)) if hold_known else None,
+            "target_hold_per_target": hold,
+            "tracking_error_m": (
+                self._error_sum / self._error_count if self._error_count else None
+            ),
+            "brier_score": self._brier_sum / self._brier_count if self._brier_count else None,
+        }

@@ -1,0 +1,83 @@
+"""``uavsim run SCENARIO|FILE``: fly a mission and write its run folder."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from uavsim.errors import ConfigError
+from uavsim.mission import run_mission, stderr_progress
+from uavsim.scenario import load_scenario, with_overrides
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    """Options of ``uavsim run``."""
+    parser.add_argument(
+        "scenario", help="a built-in scenario name (paper, paper-swarm, quick) or a TOML file"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=None, help="run folder (default runs/NAME-seedN)"
+    )
+    parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    parser.add_argument(
+        "--controller", choices=["pid", "lqr"], default=None, help="controller for every agent"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="override the duration [s]"
+    )
+    parser.add_argument(
+        "--snapshot-every",
+        type=float,
+        default=None,
+        metavar="S",
+        help="also write figures every S seconds",
+    )
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="write into a non-empty run folder"
+    )
+    parser.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Load, override, fly, and print a one-line summary."""
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None and not args.duration > 0:
+        raise ConfigError(f"--duration: must be > 0, got {args.duration}")
+    if args.snapshot_every is not None and not args.snapshot_every > 0:
+        raise ConfigError(f"--snapshot-every: must be > 0, got {args.snapshot_every}")
+    scenario = with_overrides(
+        scenario,
+        seed=args.seed,
+        controller=args.controller,
+        duration_s=args.duration,
+        figures=False if args.no_figures else None,
+        snapshot_every_s=args.snapshot_every,
+    )
+    out = (
+        args.out if args.out is not None else Path("runs") / f"{scenario.name}-seed{scenario.seed}"
+    )
+    result = run_mission(
+        scenario,
+        out,
+        gui=args.gui,
+        overwrite=args.overwrite,
+        progress=stderr_progress(not args.quiet),
+    )
+    if not args.quiet:
+        m = result.metrics
+        summary = {
+            k: m[k]
+            for k in (
+                "ticks",
+                "sim_time_s",
+                "wall_time_s",
+                "rtf",
+                "detections",
+                "coverage_fraction",
+            )
+        }
+        print(f"wrote {result.out_dir}: {json.dumps(summary)}")
+    return 0
