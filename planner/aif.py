@@ -47,8 +47,8 @@ from planner._checks import check_topology
 from planner.evidence import _fuse_negative_kernel, _fuse_positive_kernel
 from planner.generative import PROB_CLIP
 from planner.kernels import (
-    BLOCK_ROWS,
     Scratch,
+    block_rows,
     diffuse_f_region,
     diffuse_t_region,
     fuse_infer_negative,
@@ -227,7 +227,8 @@ def _split_rows(box: Window, parts: int) -> list[Window]:
     """Split a block into up to ``parts`` row bands, each a whole number of kernel blocks."""
     rows = box.i1 - box.i0
     per = -(-rows // parts)
-    per = -(-per // BLOCK_ROWS) * BLOCK_ROWS
+    band = block_rows(box.j1 - box.j0)
+    per = -(-per // band) * band
     return [Window(i0, min(box.i1, i0 + per), box.j0, box.j1) for i0 in range(box.i0, box.i1, per)]
 
 

@@ -15,23 +15,33 @@ from models.grid import Window
 from planner.generative import PROB_CLIP
 from planner.stencil import Stencil
 
-#: Rows per block: 32 rows of a 580-column map are ~150 kB per array, so the dozen
-#: arrays a block touches stay in a 2 MB L2 cache.
-BLOCK_ROWS = 32
+#: Cells per block: 16384 cells are 128 kB per array, so the dozen arrays a block
+#: touches stay in a 2 MB L2 cache, while each numpy call still has enough work to hide
+#: its ~1 us of call overhead.
+BLOCK_ELEMENTS = 16384
+
+
+def block_rows(width: int) -> int:
+    """Rows per block for a band ``width`` cells wide."""
+    return max(4, BLOCK_ELEMENTS // max(1, width))
+
 
 _HI = 1.0 - PROB_CLIP
 
 
 class Scratch:
-    """Reusable scratch buffers of shape ``(BLOCK_ROWS + 2, cols)``."""
+    """Reusable flat scratch buffers, handed out as contiguous ``(rows, width)`` views."""
 
     def __init__(self, cols: int, count: int = 6) -> None:
-        self.cols = cols
-        self.buffers = [np.empty((BLOCK_ROWS + 2, cols)) for _ in range(count)]
+        self.capacity = 3 * BLOCK_ELEMENTS + 4 * (cols + 2)
+        self.buffers = [np.empty(self.capacity) for _ in range(count)]
 
-    def take(self, rows: int, cols: int) -> list[np.ndarray]:
-        """Views of every buffer of shape ``(rows, cols)``."""
-        return [b[:rows, :cols] for b in self.buffers]
+    def take(self, rows: int, width: int) -> list[np.ndarray]:
+        """Views of every buffer of shape ``(rows, width)``."""
+        n = rows * width
+        if n > self.capacity:
+            raise ValueError(f"rows: a {rows} x {width} block exceeds the scratch capacity")
+        return [b[:n].reshape(rows, width) for b in self.buffers]
 
 
 def diffuse_into(
@@ -88,8 +98,9 @@ def diffuse_t_region(
     if stencil.has_interior and not inner.is_empty:
         j0, j1 = inner.j0, inner.j1
         width = j1 - j0
-        for i0 in range(inner.i0, inner.i1, BLOCK_ROWS):
-            i1 = min(inner.i1, i0 + BLOCK_ROWS)
+        step = block_rows(width + 2)
+        for i0 in range(inner.i0, inner.i1, step):
+            i1 = min(inner.i1, i0 + step)
             n = i1 - i0
             fac, acc, _, _, _, _ = scratch.take(n + 2, width + 2)
             np.multiply(m_t[i0 - 1 : i1 + 1, j0 - 1 : j1 + 1], -w, out=fac)
@@ -122,8 +133,9 @@ def diffuse_f_region(
     if stencil.has_interior and not inner.is_empty:
         j0, j1 = inner.j0, inner.j1
         width = j1 - j0
-        for i0 in range(inner.i0, inner.i1, BLOCK_ROWS):
-            i1 = min(inner.i1, i0 + BLOCK_ROWS)
+        step = block_rows(width + 2)
+        for i0 in range(inner.i0, inner.i1, step):
+            i1 = min(inner.i1, i0 + step)
             n = i1 - i0
             root, acc, _, _, _, _ = scratch.take(n + 2, width + 2)
             src = m_f[i0 - 1 : i1 + 1, j0 - 1 : j1 + 1]
@@ -210,12 +222,19 @@ def fuse_infer_negative(
     positive score are handled afterwards by the general path.
     """
     rows, cols = m_t.shape
-    for i0 in range(0, rows, BLOCK_ROWS):
-        i1 = min(rows, i0 + BLOCK_ROWS)
-        b = slice(i0, i1)
+    step = block_rows(cols)
+    for i0 in range(0, rows, step):
+        i1 = min(rows, i0 + step)
+        # Only the columns where this band of rows holds observed cells: elsewhere
+        # every update is an identity (see above), so the top and bottom bands of a
+        # footprint disc cost less than the full window.
+        span = np.flatnonzero(observed[i0:i1].any(axis=0))
+        if span.size == 0:
+            continue
+        b = (slice(i0, i1), slice(int(span[0]), int(span[-1]) + 1))
         mt, mf, pr, s, kp = m_t[b], m_f[b], prior[b], s_f[b], keep[b]
         p_obs = p_obs_out[b]
-        t1, t2, t3, den, q, omq = scratch.take(i1 - i0, cols)
+        t1, t2, t3, den, q, omq = scratch.take(i1 - i0, int(span[-1]) + 1 - int(span[0]))
         # eq. (16)-(17) with den = 1 - m_t s_f
         np.multiply(mt, s, out=den)
         np.subtract(1.0, den, out=den)
