@@ -314,8 +314,8 @@ def f(
     x : array_like, shape (12,)
         State ``[pos (m), vel (m/s, world), roll/pitch/yaw (rad), p/q/r (rad/s, body)]``.
     u : array_like, shape (4,)
-        Rotor speeds [rad/s] (negative values are treated as their magnitude would be:
-        thrust is ``kf w^2``).
+        Rotor speeds [rad/s]; thrust ``kf w^2`` and torque ``km w^2`` (rotors do not
+        reverse, so only the magnitude matters).
     params : QuadrotorParams
         Vehicle parameters.
     wind : array_like, shape (3,), optional

@@ -221,10 +221,10 @@ def observation_scores(
     Returns
     -------
     ScoreWindow
-        Covers the footprint window, grown to hold every positive patch. Cells within
-        ``max(3 sigma_pos, half a cell diagonal)`` of an estimate get a positive score
-        (the second bound makes sure the estimate's own cell always does); the spread
-        used in the score is ``max(sigma_pos(h), cell / 2)``.
+        Covers the footprint window, grown to hold every positive patch. Cells of the
+        footprint within ``max(3 sigma_pos, half a cell diagonal)`` of an estimate get a
+        positive score (the second bound makes sure the estimate's own cell always
+        does); the spread used in the score is ``max(sigma_pos(h), cell / 2)``.
 
     Raises
     ------
@@ -301,6 +301,9 @@ def observation_scores(
         np.maximum(s_t[rows, cols], values, out=s_t[rows, cols])
     live_patches = tuple(p for p in patches if not p.is_empty)
     if live_patches:
+        # Positive evidence only inside the footprint: outside it the sensor observes
+        # nothing, and the posterior must keep the prior there (SPEC step 5).
+        s_t *= footprint
         positive = s_t > 0.0
         s_f[positive] = 0.0
         observed = seen | positive

@@ -141,3 +141,20 @@ def test_pid_with_derivative_terms_still_tracks():
         fleet.set_setpoints([[5.0, 0.0, 50.0]])
         fleet.step(240 * 5)
         np.testing.assert_allclose(fleet.positions()[0], [5.0, 0.0, 50.0], atol=0.05)
+
+
+@pytest.mark.parametrize("name", ["pid", "lqr"])
+def test_step_at_another_heading(name):
+    with World() as world:
+        spec = VehicleSpec(RECON, (0.0, 0.0, 50.0), name, yaw=2.0)
+        fleet = Fleet(world, [spec])
+        fleet.set_setpoints([[10.0, 5.0, 50.0]])
+        tilt = 0.0
+        for _ in range(24 * 7):
+            fleet.step(10)
+            tilt = max(tilt, float(fleet.tilts()[0]))
+        assert math.degrees(tilt) < 35.0
+        np.testing.assert_allclose(fleet.positions()[0], [10.0, 5.0, 50.0], atol=0.05)
+        q = fleet.quaternions()[0]
+        yaw = math.atan2(2 * (q[3] * q[2] + q[0] * q[1]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))
+        assert yaw == pytest.approx(2.0, abs=1e-3)

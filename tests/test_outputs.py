@@ -170,3 +170,21 @@ def test_scenario_file_is_the_resolved_scenario(tmp_path: Path) -> None:
     assert path.name == "scenario.toml"
     again = load_scenario(path)
     assert again == scenario
+
+
+def test_overwrite_removes_the_previous_run_but_not_other_files(tmp_path) -> None:
+    from uavsim.outputs import RunFolder
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    for name in (
+        "metrics.json",
+        "ticks.csv",
+        "scenario.toml",
+        "fig7_trajectory.png",
+        "t0010.0s_fig2_mt_2d.png",
+        "notes.txt",
+    ):
+        (folder / name).write_text("old")
+    RunFolder(folder, overwrite=True)
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]

@@ -144,3 +144,12 @@ def test_grid_geometry() -> None:
         if (j + 0.5 - 10) ** 2 + (i + 0.5 - 10) ** 2 <= 9
     )
     np.testing.assert_allclose(g.clip_xy(np.array([[-5.0, 400.0]])), [[0.5, 379.5]])
+
+
+def test_positive_scores_stay_inside_the_footprint() -> None:
+    grid = Grid.from_extent(200.0, 200.0, 1.0)
+    # an estimate right on the footprint's edge: its patch straddles the disc boundary
+    sw = observation_scores(grid, P, (100.0, 100.0), 50.0, np.array([[149.6, 100.0]]))
+    assert np.any(sw.s_t > 0)
+    assert np.all(sw.footprint[sw.s_t > 0])
+    assert np.all(~sw.observed | sw.footprint)

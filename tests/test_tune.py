@@ -11,6 +11,13 @@ from uavsim.bench_physics import run_benchmark
 from uavsim.tune import FIGURE_KEYS
 
 
+@pytest.fixture(autouse=True)
+def _only_tune_command(monkeypatch):
+    # cli.main imports every registered command module; restrict it to ours so that
+    # these tests do not depend on other commands being importable.
+    monkeypatch.setattr(cli, "COMMANDS", tuple(c for c in cli.COMMANDS if c[0] == "tune"))
+
+
 def test_tune_json_on_a_short_flight(capsys, tmp_path):
     rc = cli.main(["tune", "--controller", "lqr", "--quick", "--json", "--out", str(tmp_path)])
     assert rc == 0
@@ -50,3 +57,10 @@ def test_bench_physics_reports_both_controllers():
     for figures in result.values():
         assert set(figures) == {"rtf_1", "rtf_10"}
         assert figures["rtf_1"] > figures["rtf_10"] > 0
+
+
+def test_commands_are_registered():
+    from uavsim import bench
+
+    assert [c[1] for c in cli.COMMANDS] == ["uavsim.tune"]
+    assert ("physics", "uavsim.bench_physics") in [(b[0], b[1]) for b in bench.BENCHMARKS]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import time
 
@@ -96,8 +97,8 @@ def run_benchmark(
     seconds: float = 5.0, repeats: int = 5, controllers: tuple[str, ...] | None = None
 ) -> dict[str, dict[str, float]]:
     """Median real-time factors ``{controller: {"rtf_1": ..., "rtf_10": ...}}``."""
-    if seconds <= 0:
-        raise ConfigError(f"--seconds must be > 0, got {seconds}")
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ConfigError(f"--seconds must be a positive number, got {seconds}")
     if repeats < 1:
         raise ConfigError(f"--repeats must be >= 1, got {repeats}")
     names = controllers or tuple(CONTROLLERS)

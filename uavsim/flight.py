@@ -91,7 +91,9 @@ def check_rate(physics_hz: int, control_hz: int, name: str = "control_hz") -> in
 
 
 def _divisors(n: int) -> list[int]:
-    return [d for d in range(1, n + 1) if n % d == 0]
+    """Divisors of ``n`` in increasing order (trial division up to sqrt(n))."""
+    small = [d for d in range(1, int(n**0.5) + 1) if n % d == 0]
+    return sorted({*small, *(n // d for d in small)})
 
 
 class _Agent:

@@ -432,10 +432,35 @@ class RunFolder:
                 f"output folder {self.path} exists and is not empty "
                 "(choose another --out, or allow overwriting)"
             )
+        if overwrite and self.path.is_dir():
+            self._remove_previous_outputs()
         try:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise UavsimError(f"cannot create output folder {self.path}: {exc.strerror}") from None
+
+    def _remove_previous_outputs(self) -> None:
+        """Delete what an earlier run wrote here, so that the folder never mixes two runs.
+
+        Only the files a run writes are removed (scenario, table, metrics, figures and
+        snapshots, leftovers of interrupted writes); anything else is left alone.
+        """
+        patterns = (
+            SCENARIO_FILE,
+            TICKS_FILE,
+            TICKS_FILE + PARTIAL_SUFFIX,
+            METRICS_FILE,
+            "fig*.png",
+            "t*s_fig*.png",
+            ".*.tmp",
+        )
+        for pattern in patterns:
+            for old in self.path.glob(pattern):
+                if old.is_file():
+                    try:
+                        old.unlink()
+                    except OSError as exc:
+                        raise UavsimError(f"cannot remove {old}: {exc.strerror}") from None
 
     def file(self, name: str) -> Path:
         """Path of a file in the folder."""

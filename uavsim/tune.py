@@ -441,6 +441,8 @@ def config_from_args(args: argparse.Namespace) -> TuneConfig:
         raise ConfigError(f"--out {args.out} exists and is not a directory")
     if args.maxiter < 1:
         raise ConfigError(f"--maxiter must be >= 1, got {args.maxiter}")
+    if args.seed is not None and args.seed < 0:
+        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
     w20 = TURBULENCE_W20[args.turbulence]
     if w20 > 0:
         wind = dryden_low_altitude(args.altitude, mean=(args.wind, 0.0, 0.0), wind_20ft=w20)
