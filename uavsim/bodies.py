@@ -18,10 +18,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as pb
 from numpy.typing import NDArray
 
 from models.targets import TargetSpec
+from uavsim._pybullet import pb
 from uavsim.scenario import OccluderSpec
 
 #: Colours used when the GUI is on (RGBA).

@@ -39,11 +39,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
 from numpy.typing import NDArray
 
 from models.grid import Grid, Window
 from models.sensor import SensorParams, footprint_radius, position_sigma
+from uavsim._pybullet import pb
 from uavsim.bodies import LiveTarget
 from uavsim.scenario import SensorSpec
 
