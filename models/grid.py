@@ -3,6 +3,10 @@
 World frame ENU, metres. Cell ``(i, j)`` (row ``i``, column ``j``) covers
 ``x in [j*c, (j+1)*c)`` and ``y in [i*c, (i+1)*c)`` for cell size ``c``; its centre is
 ``((j + 0.5) c, (i + 0.5) c)``. Grid arrays are ``float64`` of shape ``(rows, cols)``.
+
+The geometry here is always the square lattice; a hex topology changes only the
+neighbourhood used by the planner's diffusion (:mod:`planner.stencil`), not where cell
+centres lie.
 """
 
 from __future__ import annotations
