@@ -28,6 +28,7 @@ import argparse
 import dataclasses
 import json
 import math
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +40,7 @@ from numpy.typing import NDArray
 from models.quadrotor import VEHICLES, QuadrotorParams
 from models.wind import WindModel, dryden_low_altitude
 from uavsim.control.base import CONTROLLERS
+from uavsim.control.config import GAIN_TABLES, controller_options
 from uavsim.errors import ConfigError
 from uavsim.flight import Fleet, VehicleSpec, check_rate
 from uavsim.world import World
@@ -256,13 +258,11 @@ def cost(fig: dict[str, float | None], cfg: TuneConfig) -> float:
 
 
 def _default_parameters(cfg: TuneConfig) -> Any:
-    if cfg.controller == "pid":
-        from uavsim.control.pid import DEFAULT_PID_GAINS, PIDGains
-
-        return DEFAULT_PID_GAINS.get(cfg.params.name, PIDGains())
-    from uavsim.control.lqr import DEFAULT_LQR_WEIGHTS, LQRWeights
-
-    return DEFAULT_LQR_WEIGHTS.get(cfg.params.name, LQRWeights())
+    """The starting gains/weights: those given with ``--config``, else the defaults."""
+    kind, cls, defaults = GAIN_TABLES[cfg.controller]
+    if kind in cfg.options:
+        return cfg.options[kind]
+    return defaults.get(cfg.params.name, cls())
 
 
 def optimize(cfg: TuneConfig, maxiter: int = 40) -> tuple[Any, float, float]:
@@ -406,6 +406,13 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--quick", action="store_true", help="shorter flights (smoke test, figures rougher)"
     )
+    parser.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        help="TOML file with [controller.pid.gains] / [controller.lqr.weights] to fly "
+        "(the table --optimize prints; a scenario file works too)",
+    )
     parser.add_argument("--optimize", action="store_true", help="tune gains/weights first")
     parser.add_argument("--maxiter", type=int, default=40, help="cost evaluations for --optimize")
 
@@ -448,9 +455,13 @@ def config_from_args(args: argparse.Namespace) -> TuneConfig:
         wind = dryden_low_altitude(args.altitude, mean=(args.wind, 0.0, 0.0), wind_20ft=w20)
     else:
         wind = WindModel(mean=(args.wind, 0.0, 0.0))
+    options: dict[str, Any] = {}
+    if getattr(args, "config", None) is not None:
+        options = _options_from_file(args.config, args.controller, params.name)
     return TuneConfig(
         controller=args.controller,
         params=params,
+        options=options,
         altitude=float(args.altitude),
         step=float(step),
         wind=wind,
@@ -459,6 +470,19 @@ def config_from_args(args: argparse.Namespace) -> TuneConfig:
         control_hz=args.control_hz,
         time_scale=0.25 if args.quick else 1.0,
     )
+
+
+def _options_from_file(path: Path, controller: str, vehicle: str) -> dict[str, Any]:
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"--config {path}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"--config {path}: malformed TOML ({exc})") from None
+    table = data.get("controller")
+    if table is not None and not isinstance(table, dict):
+        raise ConfigError(f"--config {path}: controller: expected a table")
+    return controller_options(controller, vehicle, table, key_path="controller")
 
 
 def _toml_table(cfg: TuneConfig, best: Any) -> str:

@@ -1,0 +1,95 @@
+"""Controller gains and weights from a configuration table.
+
+``uavsim tune --optimize`` prints a table such as::
+
+    [controller.pid.gains]
+    pos_p_xy = 1.2
+    vel_p_xy = 2.9
+
+which is accepted verbatim by ``uavsim tune --config FILE`` and by scenario files
+(``[controller.pid.gains]``, ``[controller.lqr.weights]``): the named fields replace the
+vehicle's defaults, every other field keeps its default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from uavsim.control.lqr import DEFAULT_LQR_WEIGHTS, LQRWeights
+from uavsim.control.pid import DEFAULT_PID_GAINS, PIDGains
+from uavsim.errors import ConfigError
+
+#: controller name -> (table name, dataclass, defaults per vehicle preset)
+GAIN_TABLES: dict[str, tuple[str, type, Mapping[str, Any]]] = {
+    "pid": ("gains", PIDGains, DEFAULT_PID_GAINS),
+    "lqr": ("weights", LQRWeights, DEFAULT_LQR_WEIGHTS),
+}
+
+
+def controller_options(
+    controller: str,
+    vehicle: str,
+    table: Mapping[str, Any] | None,
+    key_path: str = "controller",
+    error: type[Exception] = ConfigError,
+) -> dict[str, Any]:
+    """Keyword options of :func:`uavsim.control.base.make_controller` from a table.
+
+    Parameters
+    ----------
+    controller : str
+        Controller name (``"pid"`` or ``"lqr"``).
+    vehicle : str
+        Vehicle preset name, whose default gains are the starting point.
+    table : mapping or None
+        The ``[controller]`` table: ``{"pid": {"gains": {...}}, "lqr": {"weights": {...}}}``;
+        ``None`` or no entry for this controller gives ``{}`` (the defaults).
+    key_path : str
+        Where the table came from, for error messages.
+    error : type
+        Exception raised on bad input (naming the key).
+
+    Returns
+    -------
+    dict
+        ``{"gains": PIDGains(...)}``, ``{"weights": LQRWeights(...)}`` or ``{}``.
+    """
+    if not table:
+        return {}
+    unknown = sorted(set(table) - set(GAIN_TABLES))
+    if unknown:
+        raise error(
+            f"{key_path}.{unknown[0]}: unknown controller (known: {', '.join(GAIN_TABLES)})"
+        )
+    entry = table.get(controller)
+    if entry is None:
+        return {}
+    kind, cls, defaults = GAIN_TABLES[controller]
+    if not isinstance(entry, Mapping):
+        raise error(f"{key_path}.{controller}: expected a table")
+    extra = sorted(set(entry) - {kind})
+    if extra:
+        raise error(f"{key_path}.{controller}.{extra[0]}: unknown key (expected {kind!r})")
+    values = entry.get(kind, {})
+    if not isinstance(values, Mapping):
+        raise error(f"{key_path}.{controller}.{kind}: expected a table")
+    fields = {f.name for f in dataclasses.fields(cls)}
+    clean: dict[str, float] = {}
+    for name, value in values.items():
+        where = f"{key_path}.{controller}.{kind}.{name}"
+        if name not in fields:
+            raise error(f"{where}: unknown {kind[:-1]} (known: {', '.join(sorted(fields))})")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
+            raise error(f"{where}: expected a finite number, got {value!r}")
+        if value < 0:
+            raise error(f"{where}: must be >= 0, got {value!r}")
+        clean[name] = float(value)
+    base = defaults.get(vehicle, cls())
+    return {kind: dataclasses.replace(base, **clean)}
