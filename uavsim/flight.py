@@ -151,6 +151,11 @@ class Fleet:
         Wind applied to every vehicle (independent gusts per vehicle).
     rng : numpy.random.Generator, optional
         Randomness for the gusts; required when ``wind`` has gusts.
+    vehicle_collisions : bool
+        Let vehicles collide with each other. Off by default: mid-air collisions are
+        not part of what this simulator models (the planner keeps waypoints apart, but
+        paths can still cross), and a collision would tumble both vehicles. The
+        closest approach is observable through :meth:`positions`.
 
     Raises
     ------
@@ -167,6 +172,7 @@ class Fleet:
         shaped: bool = True,
         wind: WindModel | None = None,
         rng: np.random.Generator | None = None,
+        vehicle_collisions: bool = False,
     ) -> None:
         if not specs:
             raise ConfigError("a fleet needs at least one vehicle")
@@ -196,6 +202,11 @@ class Fleet:
                 agent.shape = agent.shaper.update
             agent.setpoint = Setpoint(tuple(float(c) for c in spec.start), yaw=spec.yaw)
             self._agents.append(agent)
+        if not vehicle_collisions:
+            bodies = [a.body for a in self._agents]
+            for k, first in enumerate(bodies):
+                for second in bodies[k + 1 :]:
+                    pb.setCollisionFilterPair(first, second, -1, -1, 0, physicsClientId=self._cid)
         self._wind: WindField | None = None
         self._wind_block: list[list[list[float]]] = []
         self._wind_index = 0
