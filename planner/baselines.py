@@ -216,6 +216,8 @@ class LawnmowerPlanner(ActiveInferencePlanner):
         if self._tiles is None:  # select_waypoint called without tick(): whole map
             self._tiles = tile_map(self.grid.width_m, self.grid.height_m, self.n_agents)
         route = self._routes[agent]
+        if route is None and not observation.scores.radius_m > 0:
+            return position_xy.copy(), WaypointSource.HOLD  # blind before it started
         if route is None:
             raw = boustrophedon(self._tiles[agent], observation.scores.radius_m, position_xy)
             route = self.grid.clip_xy(raw)

@@ -46,7 +46,9 @@ The preference for seeing targets is ``ln p~(o=1) - ln p~(o=0) = c`` nats
 the pignistic ``p`` would make unexplored land (``p = 1/2``) as attractive as a
 confirmed target, so we take the evidence-backed lower probability, the belief
 ``Bel(T) = m_t``: the pragmatic value is ``c * sum_c m_t,c w_c`` (up to a constant), the
-expected number of confirmed detections weighted by ``c``. Hence
+expected number of confirmed detections weighted by ``c``. The default ``c = 4`` nats
+makes a confirmed target cell worth about six vacuous cells (``ln 2`` each); it was set
+before the evaluation sweep, not tuned on it. Hence
 
 .. math::
 
@@ -56,10 +58,28 @@ expected number of confirmed detections weighted by ``c``. Hence
 and the agent flies one step along ``argmin_k G_k``. Ties (e.g. a vacuous map) go to
 the heading closest to the current one.
 
+Several agents share the map, so ``G`` is that of the team's joint policy. Outcomes of
+one cell seen by several agents are independent given the state, so a target there is
+detected with ``W = 1 - prod_a (1 - w_a)``. Agents choose in turn (agent order, each
+tick): agent ``k`` scores its headings by their *marginal* contribution to the team's
+``G``, the others being where they have just chosen to go (agents before ``k``) or
+where they are (agents after ``k``), with combined detection probability ``w_o``:
+epistemic ``I(p, 1 - (1 - w_o)(1 - w)) - I(p, w_o)`` and pragmatic
+``c m_t [(1 - (1 - w_o)(1 - w)) - w_o] = c m_t w (1 - w_o)``. Land and targets that a
+team-mate will see anyway are worth little, which spreads the team out. With one agent
+(``w_o = 0``) this is the single-agent ``G`` above.
+
+A policy whose straight step passes within ``params.min_separation_m``
+of another agent's current position is ruled out (``G = +inf``; an impossible outcome
+has infinite surprise), so agents do not fly through each other. Waypoint
+deconfliction alone keeps the *waypoints* apart, not the paths to them, and the swarm's
+vehicles collide in mid-air without this. When every heading is ruled out, the agent
+takes the one that keeps farthest from the others.
+
 Numerics: the epistemic sum runs on a lattice of about a tenth of ``r`` (each sample
 standing for the cells around it, so both sums are in nats per cell); the pragmatic sum
 runs at full resolution but only over the few cells with ``m_t > 1e-4`` (the map is
-sparse in ``m_t``). Cost per agent and tick: ``O(K (r / lattice)^2 + K n_{m_t})``.
+sparse in ``m_t``). Cost per agent and tick: ``O((K + n_agents) (r / lattice)^2 + K n_{m_t})``.
 
 Pure numpy; no PyBullet.
 """
@@ -72,7 +92,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from models.grid import Grid
-from planner.aif import ActiveInferencePlanner, AgentObservation, PlannerParams, WaypointSource
+from planner.aif import (
+    ActiveInferencePlanner,
+    AgentObservation,
+    PlannerParams,
+    TickResult,
+    WaypointSource,
+)
 
 __all__ = ["EfePlanner", "binary_entropy", "information_gain"]
 
@@ -141,9 +167,39 @@ class EfePlanner(ActiveInferencePlanner):
         self.lattice_fraction = float(lattice_fraction)
         angles = 2.0 * math.pi * np.arange(int(n_headings)) / int(n_headings)
         self.headings = np.column_stack([np.cos(angles), np.sin(angles)])
+        self._positions = np.full((self.n_agents, 2), np.nan)
+        self._next_nadir = np.full((self.n_agents, 2), np.nan)
+
+    def tick(self, observations: Sequence[AgentObservation]) -> TickResult:
+        """As the base class; also notes every agent's position for the separation rule."""
+        if len(observations) == self.n_agents:
+            for k, obs in enumerate(observations):
+                self._positions[k] = np.asarray(obs.position_xy, dtype=float)[:2]
+                blind = not obs.scores.radius_m > 0
+                self._next_nadir[k] = np.nan if blind else self._positions[k]
+        return super().tick(observations)
+
+    def clearance(self, agent: int, position_xy: np.ndarray, step_m: float) -> np.ndarray:
+        """Per heading, the least distance from its step to another agent [m], shape (K,).
+
+        ``+inf`` when the agent is alone (or the others' positions are unknown).
+        """
+        others = np.delete(self._positions, agent, axis=0)
+        others = others[np.all(np.isfinite(others), axis=1)]
+        if others.size == 0:
+            return np.full(len(self.headings), np.inf)
+        rel = others - position_xy  # (m, 2)
+        along = np.clip(rel @ self.headings.T, 0.0, step_m)  # (m, K) projection on step
+        closest = along[..., None] * self.headings[None, :, :]  # (m, K, 2)
+        dist = np.linalg.norm(rel[:, None, :] - closest, axis=-1)
+        return dist.min(axis=0)
 
     def expected_free_energy(
-        self, position_xy: np.ndarray, radius_m: float, step_m: float
+        self,
+        position_xy: np.ndarray,
+        radius_m: float,
+        step_m: float,
+        others_xy: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``G`` of every candidate heading, with its two parts.
 
@@ -155,6 +211,9 @@ class EfePlanner(ActiveInferencePlanner):
             Sensor radius ``r`` [m].
         step_m : float
             Waypoint step [m].
+        others_xy : ndarray, shape (m, 2), optional
+            Nadirs of the team-mates' next observations [m] (same radius assumed);
+            ``G`` is then this agent's marginal contribution to the team's.
 
         Returns
         -------
@@ -185,7 +244,25 @@ class EfePlanner(ActiveInferencePlanner):
         ys = ys.ravel()
         d2 = (xs[None, :] - nadirs[:, 0:1]) ** 2 + (ys[None, :] - nadirs[:, 1:2]) ** 2
         w = np.where(d2 <= r2, np.exp(-d2 * inv), 0.0)
-        epistemic = information_gain(p[None, :], w).sum(axis=1) * float(stride * stride)
+        others = (
+            np.zeros((0, 2)) if others_xy is None else np.asarray(others_xy, float).reshape(-1, 2)
+        )
+
+        def team_miss(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+            """``prod (1 - w_o)`` of the team-mates at points ``(x, y)``."""
+            miss = np.ones(x.shape)
+            for ox, oy in others:
+                o2 = (x - ox) ** 2 + (y - oy) ** 2
+                miss *= 1.0 - np.where(o2 <= r2, np.exp(-o2 * inv), 0.0)
+            return miss
+
+        if len(others):
+            miss = team_miss(xs, ys)[None, :]
+            joint = 1.0 - miss * (1.0 - w)
+            gain = information_gain(p[None, :], joint) - information_gain(p, 1.0 - miss)
+        else:
+            gain = information_gain(p[None, :], w)
+        epistemic = gain.sum(axis=1) * float(stride * stride)
         if self.target_preference > 0:
             block = self.m_t[win.slices]
             ii, jj = np.nonzero(block > _MT_FLOOR)
@@ -195,6 +272,8 @@ class EfePlanner(ActiveInferencePlanner):
                 cy = (win.i0 + ii + 0.5) * grid.cell_m
                 e2 = (cx[None, :] - nadirs[:, 0:1]) ** 2 + (cy[None, :] - nadirs[:, 1:2]) ** 2
                 we = np.where(e2 <= r2, np.exp(-e2 * inv), 0.0)
+                if len(others):
+                    mt = mt * team_miss(cx, cy)
                 pragmatic = self.target_preference * (we * mt[None, :]).sum(axis=1)
         return -(epistemic + pragmatic), epistemic, pragmatic
 
@@ -208,10 +287,21 @@ class EfePlanner(ActiveInferencePlanner):
     ) -> tuple[np.ndarray, WaypointSource]:
         """One step along the heading of least expected free energy."""
         step = self.step_for(observation.scores)
-        g, _, _ = self.expected_free_energy(position_xy, observation.scores.radius_m, step)
+        if not observation.scores.radius_m > 0:  # a blind sensor: nothing to expect
+            return position_xy.copy(), WaypointSource.HOLD
+        others = np.delete(self._next_nadir, agent, axis=0)
+        others = others[np.all(np.isfinite(others), axis=1)]
+        g, _, _ = self.expected_free_energy(position_xy, observation.scores.radius_m, step, others)
+        separation = self.params.min_separation_m
+        if separation > 0 and self.n_agents > 1:
+            clear = self.clearance(agent, position_xy, step)
+            if np.any(clear >= separation):
+                g = np.where(clear >= separation, g, np.inf)
+            else:  # boxed in: keep farthest from the others
+                g = np.where(clear >= clear.max() - 1e-9, g, np.inf)
         heading = self.heading_of(agent)
         # ties (to 1e-9 relative) go to the heading closest to the current one
-        scale = max(1.0, float(np.max(np.abs(g))))
+        scale = max(1.0, float(np.max(np.abs(g[np.isfinite(g)]))))
         best = g <= g.min() + 1e-9 * scale
         if heading is not None:
             align = self.headings @ heading
@@ -219,4 +309,6 @@ class EfePlanner(ActiveInferencePlanner):
         else:
             k = int(np.argmax(best))
         self.set_heading(agent, self.headings[k].copy())
-        return position_xy + step * self.headings[k], WaypointSource.FREE_ENERGY
+        waypoint = position_xy + step * self.headings[k]
+        self._next_nadir[agent] = self.grid.clip_xy(waypoint)
+        return waypoint, WaypointSource.FREE_ENERGY

@@ -20,6 +20,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("run", "uavsim.run", "fly a scenario and write its run folder"),
     ("bench", "uavsim.bench", "time the planner or the physics (prints medians)"),
     ("tune", "uavsim.tune", "fly standard manoeuvres, report controller figures"),
+    ("sweep", "uavsim.sweep", "run the product of scenario values, locally or on Dask"),
+    ("sensor-study", "uavsim.study", "coverage, detections, idleness and hold vs altitude"),
 )
 
 EXIT_USAGE = 2

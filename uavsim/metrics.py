@@ -27,7 +27,10 @@ Targets
     over targets of the share of the ticks the target is on the map during which it is
     held. ``tracking_error_m``: at held ticks, the distance from the true position to
     the centre of the cell of highest ``m_t`` in that disc, averaged over all held
-    target-ticks (``null`` if never held).
+    target-ticks (``null`` if never held). With the default ``hold_belief = 0.3`` and
+    the paper's diffusion (eq. 12 divides an isolated peak by about 9 per tick), a
+    peak falls below 0.3 some 2 ticks after the last sighting, so "held" means "under
+    (nearly) continuous observation"; lower the threshold to credit the map's memory.
 Map quality
     ``brier_score``: mean over cells of ``(q_t - o)^2``, ``q_t`` the pignistic map and
     ``o`` the true occupancy (1 on the cells holding a target on the map, else 0),
@@ -41,6 +44,9 @@ idleness takes the values ``1 .. g-1`` (``g = b - a``) in ticks, so the tracker 
 (``s = floor(threshold / dt) + 1``, the first stale value) and ``g - 1`` to the worst
 when tick ``b - 1`` is past the warm-up; :meth:`MetricsTracker.summary` closes every
 cell's last interval with one full-grid pass. Targets cost a small disc per target.
+Measured on the paper map (580 x 380 cells, 100 m footprints, 7 targets) on a loaded
+2-core machine: about 1 ms per tick for one agent and 2.4 ms for ten, the 1 Hz Brier
+sample included (a paper-scenario tick costs some 10 ms in all).
 """
 
 from __future__ import annotations
@@ -78,7 +84,7 @@ class MetricsParams:
     """
 
     stale_threshold_s: float = 60.0
-    warmup_s: float = 30.0
+    warmup_s: float = 10.0
     hold_radius_m: float = 10.0
     hold_belief: float = 0.3
     sample_hz: float = 1.0
@@ -128,7 +134,7 @@ class MetricsTracker:
         self.params = params if params is not None else MetricsParams()
         self.n_targets = int(n_targets)
         self._cells = grid.rows * grid.cols
-        self._last = np.zeros(grid.shape, dtype=np.int64)
+        self._last = np.zeros(grid.shape, dtype=np.int32)
         self._ever = np.zeros(grid.shape, dtype=bool)
         self._covered = 0
         self._t50: float | None = None
@@ -146,6 +152,7 @@ class MetricsTracker:
         self._error_sum = 0.0
         self._error_count = 0
         self._sample_every = max(1, round(1.0 / (self.params.sample_hz * self.dt_s)))
+        self._diff = np.empty(grid.shape)
         self._brier_sum = 0.0
         self._brier_count = 0
         self._finished = False
@@ -195,14 +202,14 @@ class MetricsTracker:
             if w.is_empty:
                 continue
             last = self._last[w.slices]
-            fresh = sw.observed & (last != tick)
-            if not fresh.any():
-                continue
-            gaps = tick - last[fresh]
+            # Dense over the window: unobserved cells, and cells another agent already
+            # observed at this tick (last == tick), get a gap of 0, which adds nothing.
+            gaps = np.subtract(tick, last, dtype=np.int32)
+            gaps *= sw.observed
             self._accumulate(gaps, worst_ok)
-            last[fresh] = tick
+            np.copyto(last, tick, where=sw.observed)
             ever = self._ever[w.slices]
-            new = fresh & ~ever
+            new = sw.observed & ~ever
             n_new = int(np.count_nonzero(new))
             if n_new:
                 ever |= new
@@ -215,13 +222,23 @@ class MetricsTracker:
                     self._t90 = t
 
     def _accumulate(self, gaps: np.ndarray, worst_ok: bool) -> None:
-        """Add intervals of ``gaps`` ticks between observations to the idleness sums."""
+        """Add intervals of ``gaps`` ticks between observations to the idleness sums.
+
+        A gap of 0 or 1 tick (no idle tick in between) adds nothing to any sum.
+        """
         if gaps.size == 0:
             return
-        self._idle_sum += int(np.sum(gaps * (gaps - 1) // 2))
-        self._stale_count += int(np.sum(np.maximum(gaps - self._stale_from, 0)))
+        top = int(gaps.max())
+        if top <= 1:
+            return
+        flat = gaps.ravel().astype(np.int64)
+        self._idle_sum += int(np.dot(flat, flat - 1)) // 2
+        if top > self._stale_from:
+            over = gaps - self._stale_from
+            np.maximum(over, 0, out=over)
+            self._stale_count += int(over.sum())
         if worst_ok:
-            self._worst = max(self._worst, int(gaps.max()) - 1)
+            self._worst = max(self._worst, top - 1)
 
     def _track_targets(
         self,
@@ -258,10 +275,10 @@ class MetricsTracker:
     def _sample_brier(
         self, m_t: np.ndarray, m_f: np.ndarray, targets_xy: np.ndarray, alive: np.ndarray
     ) -> None:
-        q = m_t - m_f
-        q += 1.0
-        q *= 0.5
-        total = float(np.vdot(q, q))
+        # q = (1 + d) / 2 with d = m_t - m_f: sum q^2 = (cells + 2 sum d + sum d^2) / 4
+        d = np.subtract(m_t, m_f, out=self._diff)
+        flat = d.ravel()
+        total = 0.25 * (self._cells + 2.0 * float(flat.sum()) + float(np.dot(flat, flat)))
         cells = {
             self.grid.cell_of(targets_xy[k])
             for k in range(self.n_targets)
@@ -269,7 +286,7 @@ class MetricsTracker:
         }
         for i, j in cells:
             # (q - 1)^2 instead of q^2 on the occupied cells
-            total += 1.0 - 2.0 * float(q[i, j])
+            total += 1.0 - 2.0 * 0.5 * (1.0 + float(d[i, j]))
         self._brier_sum += total / self._cells
         self._brier_count += 1
 

@@ -14,13 +14,18 @@ Each planner tick does, in this fixed order:
    position setpoints (through the reference shaper);
 5. **physics**: ``physics_hz / planner_hz`` physics steps, each controller running at
    ``control_hz``;
-6. **record**: one row of ``ticks.csv``. Its time ``t_s`` is the end of the tick: agent
-   states are those after the physics substeps, the waypoint is the one flown during
-   the tick, ``argmin F`` and the targets' positions and detections are those sensed at
-   the start of the tick.
+6. **record**: the surveillance metrics tracker (:mod:`uavsim.metrics`) takes the tick's
+   observations, the fused map and the targets' truth; then one row of ``ticks.csv``.
+   Its time ``t_s`` is the end of the tick: agent states are those after the physics
+   substeps, the waypoint is the one flown during the tick, ``argmin F`` and the
+   targets' positions and detections are those sensed at the start of the tick.
+
+The waypoint rule is the planner named by ``planner.name`` (``planner.registry``); every
+planner shares the map update, so only the waypoints differ.
 
 Randomness flows from the scenario's seed through :class:`numpy.random.SeedSequence`
-children (sensor noise, wind gusts), so the same scenario and seed give identical runs.
+children (sensor noise, wind gusts, the planner's generator), so the same scenario and
+seed give identical runs.
 """
 
 from __future__ import annotations
@@ -35,9 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from models.grid import Grid
+from models.grid import Grid, Window
 from models.quadrotor import VEHICLES, quat_to_euler
-from models.sensor import observation_scores
+from models.sensor import ScoreWindow, observation_scores
 from models.targets import TargetField
 from planner.aif import (
     ActiveInferencePlanner,
@@ -46,9 +51,11 @@ from planner.aif import (
     PlannerParams,
     TickResult,
 )
+from planner.registry import make_planner
 from uavsim.bodies import create_occluders, create_target_bodies
 from uavsim.errors import ConfigError
 from uavsim.flight import Fleet, VehicleSpec
+from uavsim.metrics import MetricsTracker
 from uavsim.outputs import AgentRecord, RunFolder, TargetRecord, build_metrics
 from uavsim.scenario import Scenario
 from uavsim.sensing import RaycastSensor
@@ -168,9 +175,11 @@ def run_mission(
     if folder is not None:
         folder.write_scenario(scenario)
 
-    seeds = np.random.SeedSequence(scenario.seed).spawn(2)
+    # spawn(3)[:2] equals spawn(2): adding the planner's stream kept older runs identical
+    seeds = np.random.SeedSequence(scenario.seed).spawn(3)
     sensor_rng = np.random.default_rng(seeds[0])
     wind_rng = np.random.default_rng(seeds[1])
+    planner_rng = np.random.default_rng(seeds[2])
 
     agents = scenario.agents
     names = [a.name for a in agents]
@@ -181,12 +190,18 @@ def run_mission(
         target_tracks=[[] for _ in scenario.targets],
         detections=[0 for _ in scenario.targets],
     )
-    planner = ActiveInferencePlanner(
-        grid,
-        len(agents),
-        _planner_params(scenario),
-        preprogrammed=[list(a.waypoints) for a in agents],
-    )
+    try:
+        planner = make_planner(
+            scenario.planner.name,
+            grid,
+            len(agents),
+            _planner_params(scenario),
+            preprogrammed=[list(a.waypoints) for a in agents],
+            rng=planner_rng,
+        )
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    tracker = MetricsTracker(grid, len(scenario.targets), timing.planner_dt_s, scenario.metrics)
     ever_observed = np.zeros(grid.shape, dtype=bool)
     max_alt_error = 0.0
     max_tilt = 0.0
@@ -234,7 +249,7 @@ def run_mission(
                     reading = sensor.observe(
                         cid, positions[k], live, occluder_ids, grid, attitude_quat=quats[k]
                     )
-                    if reading.altitude_m > 0:
+                    if reading.altitude_m > 0 and grid.contains(reading.nadir_xy):
                         scores = observation_scores(
                             grid,
                             sensor_params,
@@ -243,8 +258,10 @@ def run_mission(
                             reading.estimates_xy,
                             reading.visible,
                         )
-                    else:
+                    elif grid.contains(positions[k][:2]) and positions[k][2] > 0:
                         scores = observation_scores(grid, sensor_params, positions[k][:2], 1.0)
+                    else:  # off the map or below the ground (a lost vehicle): sees nothing
+                        scores = _blind(positions[k][:2])
                     for det in reading.detections:
                         if det.target_index >= 0:
                             detected[det.target_index] = True
@@ -266,6 +283,15 @@ def run_mission(
                 # 5. physics
                 fleet.step(steps_per_tick)
                 # 6. record
+                tracker.update(
+                    tick,
+                    [o.scores for o in observations],
+                    planner.m_t,
+                    planner.m_f,
+                    targets.positions,
+                    targets.alive,
+                    detected,
+                )
                 t_end = (tick + 1) * timing.planner_dt_s
                 positions = fleet.positions()
                 velocities = fleet.velocities()
@@ -316,14 +342,18 @@ def run_mission(
             raise
         if writer is not None:
             writer.close()
+        final_positions = fleet.positions()
 
     wall = time.perf_counter() - wall_start
     sim_time = n_ticks * timing.planner_dt_s
     tracks = {n: np.array(record.agent_tracks[n]).reshape(-1, 3) for n in names}
+    surveillance = tracker.summary()
     metrics = build_metrics(
         tracks,
         {
+            **surveillance,
             "scenario": scenario.name,
+            "planner": scenario.planner.name,
             "seed": scenario.seed,
             "sim_time_s": sim_time,
             "wall_time_s": wall,
@@ -335,6 +365,7 @@ def run_mission(
             "targets_detected": int(sum(1 for d in record.detections if d > 0)),
             "coverage_fraction": float(ever_observed.mean()),
             "max_altitude_error_m": max_alt_error,
+            "agents_lost": _lost_agents(final_positions, altitudes, grid),
             "altitude_held": bool(max_alt_error <= ALTITUDE_TOLERANCE_M),
             "max_tilt_deg": math.degrees(max_tilt),
         },
@@ -348,6 +379,34 @@ def run_mission(
         record=record,
         planner=planner,
         out_dir=folder.path if folder is not None else None,
+    )
+
+
+#: Altitude error beyond which an agent counts as lost (crashed or tumbling) [m].
+LOST_ALTITUDE_ERROR_M = 10.0
+
+
+def _lost_agents(positions: np.ndarray, altitudes: np.ndarray, grid: Grid) -> int:
+    """Agents that end the mission off the map or more than 10 m off their altitude."""
+    lost = 0
+    for k in range(len(altitudes)):
+        off_map = not grid.contains(positions[k, :2])
+        if off_map or abs(float(positions[k, 2]) - float(altitudes[k])) > LOST_ALTITUDE_ERROR_M:
+            lost += 1
+    return lost
+
+
+def _blind(position_xy: np.ndarray) -> ScoreWindow:
+    """An empty observation (no cell observed), for a vehicle off the map or crashed."""
+    empty = np.zeros((0, 0))
+    return ScoreWindow(
+        window=Window(0, 0, 0, 0),
+        s_t=empty,
+        s_f=empty.copy(),
+        observed=np.zeros((0, 0), dtype=bool),
+        footprint=np.zeros((0, 0), dtype=bool),
+        nadir_xy=np.asarray(position_xy, dtype=float).copy(),
+        radius_m=0.0,
     )
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from uavsim.errors import ConfigError
 from uavsim.mission import run_mission, stderr_progress
-from uavsim.scenario import load_scenario, with_overrides
+from uavsim.scenario import PLANNER_NAMES, load_scenario, with_overrides
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -22,6 +22,12 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     parser.add_argument(
         "--controller", choices=["pid", "lqr"], default=None, help="controller for every agent"
+    )
+    parser.add_argument(
+        "--planner",
+        choices=PLANNER_NAMES,
+        default=None,
+        help="waypoint rule (overrides planner.name; default: the scenario's, aif)",
     )
     parser.add_argument(
         "--duration", type=float, default=None, metavar="S", help="override the duration [s]"
@@ -52,6 +58,7 @@ def run_command(args: argparse.Namespace) -> int:
         scenario,
         seed=args.seed,
         controller=args.controller,
+        planner=args.planner,
         duration_s=args.duration,
         figures=False if args.no_figures else None,
         snapshot_every_s=args.snapshot_every,
@@ -77,6 +84,8 @@ def run_command(args: argparse.Namespace) -> int:
                 "rtf",
                 "detections",
                 "coverage_fraction",
+                "mean_idleness_s",
+                "target_hold_fraction",
             )
         }
         print(f"wrote {result.out_dir}: {json.dumps(summary)}")

@@ -86,6 +86,7 @@ __all__ = [
     "scenario_to_dict",
     "scenario_to_toml",
     "with_overrides",
+    "with_settings",
 ]
 
 TOPOLOGIES: tuple[str, ...] = ("square", "hex")
@@ -1063,6 +1064,7 @@ def with_overrides(
     figures: bool | None = None,
     snapshot_every_s: float | None = None,
     name: str | None = None,
+    planner: str | None = None,
 ) -> Scenario:
     """A copy of a scenario with some values replaced, validated again.
 
@@ -1083,6 +1085,8 @@ def with_overrides(
         Figure snapshot period [s].
     name : str, optional
         New scenario name.
+    planner : str, optional
+        Planner name (``planner.name``).
 
     Returns
     -------
@@ -1120,7 +1124,91 @@ def with_overrides(
     if name is not None:
         doc["name"] = name
         changed.append("name")
+    if planner is not None:
+        doc["planner"]["name"] = planner
+        changed.append("planner")
     try:
         return scenario_from_dict(doc, source="", default_name=scenario.name)
     except ScenarioError as exc:
         raise ScenarioError(f"{exc} (overridden: {', '.join(changed)})") from None
+
+
+def with_settings(scenario: Scenario, settings: Mapping[str, Any]) -> Scenario:
+    """A copy of a scenario with values set by dotted key path, validated again.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    settings : mapping of str to value
+        ``{"planner.name": "greedy", "timing.duration_s": 60.0, "seed": 3}``. A path
+        through an array of tables (``agents``, ``targets``, ``occluders``) sets the key
+        in every element (``"agents.altitude_m": 150.0``), or in one element when
+        indexed (``"agents[0].altitude_m"``). ``None`` removes the key, so its default
+        applies (``"planner.step_m": None``: half the sensor radius).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        An empty or unknown path, or a value the scenario rejects; the message names
+        the key.
+    """
+    doc = scenario_to_dict(scenario)
+    for path, value in settings.items():
+        _set_path(doc, str(path), value)
+    try:
+        return scenario_from_dict(doc, source="", default_name=scenario.name)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{exc} (set: {', '.join(map(str, settings))})") from None
+
+
+_INDEXED_RE = re.compile(r"^([A-Za-z_]+)\[(\d+)\]$")
+
+
+def _set_path(doc: dict[str, Any], path: str, value: Any) -> None:
+    parts = path.split(".")
+    if not path or any(not p for p in parts):
+        raise ScenarioError(f"{path!r}: not a scenario key path")
+    nodes: list[Any] = [doc]
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        match = _INDEXED_RE.match(part)
+        name = match.group(1) if match else part
+        following: list[Any] = []
+        for node in nodes:
+            if not isinstance(node, dict):
+                raise ScenarioError(f"{path}: {'.'.join(parts[:depth])} is not a table")
+            if last and not match:
+                if value is None:  # unset: the key's default applies
+                    node.pop(name, None)
+                else:
+                    node[name] = value
+                continue
+            if name not in node:
+                if _is_table_name(name) and not last:
+                    node[name] = {}
+                else:
+                    raise ScenarioError(f"{path}: unknown key {name!r}")
+            child = node[name]
+            if isinstance(child, list) and child and isinstance(child[0], dict):
+                if match:
+                    index = int(match.group(2))
+                    if index >= len(child):
+                        raise ScenarioError(f"{path}: {name} has only {len(child)} entries")
+                    following.append(child[index])
+                else:
+                    following.extend(child)
+            elif match:
+                raise ScenarioError(f"{path}: {name} is not an array of tables")
+            else:
+                following.append(child)
+        if last and match:
+            raise ScenarioError(f"{path}: cannot replace a whole table")
+        nodes = following
+
+
+def _is_table_name(name: str) -> bool:
+    return name in _TABLE_ORDER

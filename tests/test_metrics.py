@@ -1,0 +1,243 @@
+"""Surveillance metrics on hand-made observations, maps and tracks (values worked by hand)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.grid import Grid, Window
+from models.sensor import ScoreWindow
+from uavsim.errors import ScenarioError
+from uavsim.metrics import MetricsParams, MetricsTracker
+from uavsim.scenario import load_scenario, scenario_from_dict, scenario_to_dict
+
+
+def seen(grid: Grid, cells: list[tuple[int, int]]) -> ScoreWindow:
+    """A score window over the whole grid observing exactly ``cells``."""
+    observed = np.zeros(grid.shape, dtype=bool)
+    for i, j in cells:
+        observed[i, j] = True
+    zeros = np.zeros(grid.shape)
+    return ScoreWindow(
+        window=Window(0, grid.rows, 0, grid.cols),
+        s_t=zeros,
+        s_f=zeros.copy(),
+        observed=observed,
+        footprint=observed.copy(),
+        nadir_xy=np.zeros(2),
+        radius_m=1.0,
+    )
+
+
+def fly(
+    tracker: MetricsTracker,
+    schedule: list[list[tuple[int, int]]],
+    m_t: np.ndarray | None = None,
+    targets: np.ndarray | None = None,
+) -> dict:
+    grid = tracker.grid
+    m_t = np.zeros(grid.shape) if m_t is None else m_t
+    targets = np.zeros((0, 2)) if targets is None else targets
+    alive = np.ones(len(targets), dtype=bool)
+    none = np.zeros(len(targets), dtype=bool)
+    for n, cells in enumerate(schedule):
+        tracker.update(n, [seen(grid, cells)], m_t, np.zeros(grid.shape), targets, alive, none)
+    return tracker.summary()
+
+
+def test_idleness_mean_worst_stale_by_hand() -> None:
+    # Cells A=(0,0), B=(0,1); dt = 1 s, 5 ticks. A seen at ticks 0 and 3, B at tick 4.
+    # Idleness of A: 0 1 2 0 1, of B: 0 1 2 3 0 (the mission start counts as seen).
+    grid = Grid(rows=1, cols=2, cell_m=1.0)
+    schedule = [[(0, 0)], [], [], [(0, 0)], [(0, 1)]]
+    params = MetricsParams(stale_threshold_s=1.5, warmup_s=0.0)
+    out = fly(MetricsTracker(grid, 0, 1.0, params), schedule)
+    assert out["mean_idleness_s"] == pytest.approx(10 / 10)  # (4 + 6) / 10 cell-ticks
+    assert out["worst_idleness_s"] == pytest.approx(3.0)  # B at tick 3
+    assert out["stale_fraction"] == pytest.approx(3 / 10)  # A: 2; B: 2, 3
+    # a warm-up of 4 s leaves only tick 4 (A: 1, B: 0)
+    late = fly(MetricsTracker(grid, 0, 1.0, MetricsParams(warmup_s=4.0)), schedule)
+    assert late["worst_idleness_s"] == pytest.approx(1.0)
+    assert late["coverage_fraction"] == 1.0
+
+
+def test_idleness_scales_with_the_tick_period() -> None:
+    grid = Grid(rows=1, cols=2, cell_m=1.0)
+    schedule = [[(0, 0)], [], [], [(0, 0)], [(0, 1)]]
+    params = MetricsParams(stale_threshold_s=0.3, warmup_s=0.0)
+    out = fly(MetricsTracker(grid, 0, 0.2, params), schedule)
+    assert out["mean_idleness_s"] == pytest.approx(0.2)
+    assert out["worst_idleness_s"] == pytest.approx(0.6)
+    assert out["stale_fraction"] == pytest.approx(0.3)  # idleness >= 2 ticks = 0.4 s > 0.3
+
+
+def test_idleness_matches_brute_force() -> None:
+    rng = np.random.default_rng(3)
+    grid = Grid(rows=4, cols=5, cell_m=1.0)
+    ticks, dt = 40, 0.5
+    masks = rng.random((ticks, 4, 5)) < 0.15
+    params = MetricsParams(stale_threshold_s=2.0, warmup_s=3.0)
+    tracker = MetricsTracker(grid, 0, dt, params)
+    schedule = [[tuple(ij) for ij in np.argwhere(m)] for m in masks]
+    out = fly(tracker, schedule)
+    last = np.zeros((4, 5))
+    idle = np.zeros((ticks, 4, 5))
+    for n in range(ticks):
+        last[masks[n]] = n
+        idle[n] = (n - last) * dt
+    assert out["mean_idleness_s"] == pytest.approx(idle.mean())
+    assert out["stale_fraction"] == pytest.approx((idle > 2.0).mean())
+    assert out["worst_idleness_s"] == pytest.approx(idle[6:].max())  # ticks >= 3 s
+    assert out["coverage_fraction"] == pytest.approx(masks.any(axis=0).mean())
+
+
+def test_overlapping_agents_count_a_cell_once() -> None:
+    grid = Grid(rows=1, cols=2, cell_m=1.0)
+    tracker = MetricsTracker(grid, 0, 1.0, MetricsParams(warmup_s=0.0))
+    empty = np.zeros((0, 2))
+    flags = np.zeros(0, dtype=bool)
+    zeros = np.zeros(grid.shape)
+    for n in range(4):
+        cells = [(0, 0)] if n == 2 else []
+        tracker.update(
+            n, [seen(grid, cells), seen(grid, cells)], zeros, zeros, empty, flags, flags
+        )
+    out = tracker.summary()
+    # A: 0 1 0 1; B: 0 1 2 3 -> 8 / 8
+    assert out["mean_idleness_s"] == pytest.approx(1.0)
+
+
+def test_coverage_times() -> None:
+    grid = Grid(rows=2, cols=2, cell_m=1.0)
+    schedule = [[(0, 0)], [(0, 1)], [(0, 1)], [(1, 0), (1, 1)], []]
+    out = fly(MetricsTracker(grid, 0, 0.5), schedule)
+    assert out["coverage_fraction"] == 1.0
+    assert out["time_to_50pct_coverage_s"] == pytest.approx(0.5)
+    assert out["time_to_90pct_coverage_s"] == pytest.approx(1.5)
+    partial = fly(MetricsTracker(grid, 0, 0.5), [[(0, 0)], [], [(1, 1)]])
+    assert partial["coverage_fraction"] == 0.5
+    assert partial["time_to_50pct_coverage_s"] == pytest.approx(1.0)
+    assert partial["time_to_90pct_coverage_s"] is None
+
+
+def test_detection_latency_censored_at_the_mission_duration() -> None:
+    grid = Grid(rows=3, cols=3, cell_m=1.0)
+    tracker = MetricsTracker(grid, 2, 0.5)
+    zeros = np.zeros(grid.shape)
+    targets = np.array([[0.5, 0.5], [2.5, 2.5]])
+    alive = np.ones(2, dtype=bool)
+    for n in range(10):
+        detected = np.array([n >= 4, False])
+        tracker.update(n, [], zeros, zeros, targets, alive, detected)
+    out = tracker.summary()
+    assert out["detection_latency_per_target_s"] == [2.0, None]
+    assert out["detection_latency_s"] == pytest.approx((2.0 + 5.0) / 2)
+
+
+def test_target_hold_and_tracking_error() -> None:
+    grid = Grid(rows=20, cols=20, cell_m=1.0)
+    params = MetricsParams(hold_radius_m=3.0, hold_belief=0.5)
+    tracker = MetricsTracker(grid, 2, 1.0, params)
+    targets = np.array([[10.5, 10.5], [2.5, 17.5]])
+    zeros = np.zeros(grid.shape)
+    maps = []
+    for cell, value in [(None, 0.0), ((10, 12), 0.6), ((10, 14), 0.9), ((10, 10), 0.5)]:
+        m = np.zeros(grid.shape)
+        if cell is not None:
+            m[cell] = value
+        maps.append(m)
+    maps += [maps[1], maps[1]]
+    for n, m_t in enumerate(maps):
+        alive = np.array([n < 4, True])  # target 0 leaves the map after tick 3
+        tracker.update(n, [], m_t, zeros, targets, alive, np.zeros(2, dtype=bool))
+    out = tracker.summary()
+    # target 0: held at ticks 1 (peak 2 m away) and 3 (on it) of its 4 ticks; the peak at
+    # 4 m (tick 2) is outside the hold radius; target 1 is never held.
+    assert out["target_hold_per_target"] == [pytest.approx(0.5), 0.0]
+    assert out["target_hold_fraction"] == pytest.approx(0.25)
+    assert out["tracking_error_m"] == pytest.approx(1.0)
+
+
+def test_brier_score_sampled_at_the_sample_rate() -> None:
+    grid = Grid(rows=1, cols=4, cell_m=1.0)
+    tracker = MetricsTracker(grid, 1, 0.5, MetricsParams(sample_hz=1.0))  # ticks 0, 2
+    targets = np.array([[0.5, 0.5]])
+    alive = np.ones(1, dtype=bool)
+    no = np.zeros(1, dtype=bool)
+    m_t0 = np.array([[0.6, 0.0, 0.0, 0.0]])
+    m_f0 = np.array([[0.0, 0.4, 0.0, 0.0]])
+    ones = np.ones(grid.shape)
+    zeros = np.zeros(grid.shape)
+    tracker.update(0, [], m_t0, m_f0, targets, alive, no)  # q = .8 .3 .5 .5 -> 0.1575
+    tracker.update(1, [], ones, zeros, targets, alive, no)  # not sampled (would be 0.75)
+    tracker.update(2, [], zeros, zeros, targets, alive, no)  # q = .5 -> 0.25
+    out = tracker.summary()
+    assert out["brier_score"] == pytest.approx((0.1575 + 0.25) / 2)
+
+
+def test_tracker_rejects_out_of_order_ticks() -> None:
+    tracker = MetricsTracker(Grid(rows=1, cols=1, cell_m=1.0), 0, 1.0)
+    zeros = np.zeros((1, 1))
+    with pytest.raises(ValueError, match="tick"):
+        tracker.update(1, [], zeros, zeros, np.zeros((0, 2)), np.zeros(0, bool), np.zeros(0, bool))
+
+
+def test_params_validation_names_the_field() -> None:
+    with pytest.raises(ValueError, match="hold_belief"):
+        MetricsParams(hold_belief=0.0)
+    with pytest.raises(ValueError, match="sample_hz"):
+        MetricsParams(sample_hz=-1.0)
+
+
+def test_scenario_metrics_table_round_trip_and_errors() -> None:
+    doc = scenario_to_dict(load_scenario("quick"))
+    doc["metrics"] = {"stale_threshold_s": 20.0, "hold_radius_m": 5.0}
+    scenario = scenario_from_dict(doc)
+    assert scenario.metrics.stale_threshold_s == 20.0
+    assert scenario.metrics.hold_radius_m == 5.0
+    doc["metrics"] = {"hold_belief": 1.5}
+    with pytest.raises(ScenarioError, match=r"^metrics\.hold_belief: must be in \(0, 1\]"):
+        scenario_from_dict(doc)
+    doc["metrics"] = {"stale_s": 1.0}
+    with pytest.raises(ScenarioError, match=r"^metrics\.stale_s: unknown key"):
+        scenario_from_dict(doc)
+    doc.pop("metrics")
+    doc["planner"]["name"] = "zigzag"
+    with pytest.raises(ScenarioError, match=r"^planner\.name: must be one of"):
+        scenario_from_dict(doc)
+
+
+def test_mission_writes_the_metrics_for_every_planner(tmp_path) -> None:
+    import json
+
+    from uavsim.cli import main
+    from uavsim.mission import run_mission
+    from uavsim.scenario import with_overrides
+
+    out = tmp_path / "run"
+    code = main(
+        ["run", "quick", "--planner", "lawnmower", "--duration", "4", "--no-figures",
+         "--quiet", "--out", str(out)]
+    )  # fmt: skip
+    assert code == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["planner"] == "lawnmower"
+    for key in (
+        "time_to_50pct_coverage_s",
+        "mean_idleness_s",
+        "worst_idleness_s",
+        "stale_fraction",
+        "detection_latency_s",
+        "target_hold_fraction",
+        "tracking_error_m",
+        "brier_score",
+        "agents_lost",
+    ):
+        assert key in metrics
+    assert metrics["agents_lost"] == 0
+    # the random planner is reproducible through the whole flight stack
+    scenario = with_overrides(load_scenario("quick"), planner="random", duration_s=12.0)
+    a, b = run_mission(scenario), run_mission(scenario)
+    assert a.record.agent_tracks == b.record.agent_tracks
+    other = run_mission(with_overrides(scenario, seed=99))
+    assert other.record.waypoints != a.record.waypoints

@@ -1,0 +1,288 @@
+"""``uavsim sensor-study``: coverage, detections, idleness and target hold against altitude.
+
+Flying higher widens the footprint (``r(h) = h tan(fov/2)``) but coarsens the image:
+the Johnson image-quality factor ``q(h)`` falls, and with it the scores
+``mT_max = 0.7 q``, ``mF_max = 0.3 q`` (``models.sensor``). The study flies one scenario
+at each altitude (every agent) and seed with one planner, through :mod:`uavsim.sweep`
+(so it runs in a process pool or on Dask and is resumable), and writes
+
+- ``OUT/runs/...``, ``OUT/results.csv``: the runs and their metrics (as a sweep);
+- ``OUT/study.csv`` and ``OUT/study.md``: per altitude the footprint radius, ``q(h)``
+  and the median and interquartile range of each study metric over the seeds;
+- ``OUT/sensor_study.png``: the metrics against altitude (median, IQR band), with
+  ``r(h)`` and ``q(h)`` above them.
+
+The waypoint step follows the altitude: ``planner.step_m`` is unset, so it is half the
+sensor radius (SPEC default) at every altitude; ``--keep-step`` keeps the scenario's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from models.sensor import footprint_radius, image_quality
+from uavsim.errors import ConfigError
+from uavsim.outputs import atomic_write_text
+from uavsim.scenario import PLANNER_NAMES, load_scenario
+from uavsim.sweep import SweepSpec, parse_range, run_sweep, tqdm_progress
+
+__all__ = ["STUDY_METRICS", "StudyResult", "configure_parser", "run_command", "run_study"]
+
+#: Metrics of the study and their axis labels.
+STUDY_METRICS: dict[str, str] = {
+    "coverage_fraction": "coverage [-]",
+    "targets_detected": "targets detected [-]",
+    "detections": "detections [ticks]",
+    "mean_idleness_s": "mean idleness [s]",
+    "target_hold_fraction": "target hold [-]",
+}
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Outcome of :func:`run_study`.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per altitude: ``altitude_m``, ``footprint_radius_m``, ``image_quality``,
+        ``runs`` and, per metric ``M``, ``M_median``, ``M_q25``, ``M_q75``.
+    table : str
+        The markdown table.
+    out_dir : Path
+        The study folder.
+    """
+
+    rows: list[dict[str, Any]]
+    table: str
+    out_dir: Path
+
+
+def run_study(
+    out_dir: str | Path,
+    *,
+    scenario: str = "paper",
+    altitudes_m: Sequence[float] = (50.0, 100.0, 150.0, 200.0, 250.0, 300.0, 350.0, 400.0),
+    planner: str = "aif",
+    seeds: int = 10,
+    duration_s: float | None = None,
+    keep_step: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> StudyResult:
+    """Fly the altitude study and write its table and plot.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Study folder (resumed if it exists).
+    scenario : str
+        Built-in scenario name or file.
+    altitudes_m : sequence of float
+        Flight altitudes [m], each ``> 0``.
+    planner : str
+        Planner name.
+    seeds : int
+        Seeds ``1 .. seeds`` per altitude.
+    duration_s : float, optional
+        Override the mission duration [s].
+    keep_step : bool
+        Keep the scenario's ``planner.step_m`` instead of half the sensor radius.
+    workers, scheduler, progress
+        As :func:`uavsim.sweep.run_sweep`.
+
+    Returns
+    -------
+    StudyResult
+    """
+    if not altitudes_m:
+        raise ConfigError("--altitudes: at least one altitude is needed")
+    for h in altitudes_m:
+        if not (h > 0 and math.isfinite(h)):
+            raise ConfigError(f"--altitudes: altitudes must be > 0, got {h!r}")
+    if seeds < 1:
+        raise ConfigError(f"--seeds: must be >= 1, got {seeds}")
+    if planner not in PLANNER_NAMES:
+        raise ConfigError(
+            f"--planner: unknown planner {planner!r}; known: {', '.join(PLANNER_NAMES)}"
+        )
+    base = load_scenario(scenario)
+    fixed: list[tuple[str, Any]] = [("planner.name", planner)]
+    if not keep_step:
+        fixed.append(("planner.step_m", None))
+    if duration_s is not None:
+        if not duration_s > 0:
+            raise ConfigError(f"--duration: must be > 0, got {duration_s}")
+        fixed.append(("timing.duration_s", float(duration_s)))
+    spec = SweepSpec(
+        name=f"sensor-study-{base.name}",
+        axes=(
+            ("scenario", (scenario,)),
+            ("altitude", tuple(float(h) for h in altitudes_m)),
+            ("seed", tuple(range(1, seeds + 1))),
+        ),
+        fixed=tuple(fixed),
+    )
+    out = Path(out_dir)
+    sweep = run_sweep(
+        spec, out, workers=workers, scheduler=scheduler, progress=progress, figures=False
+    )
+    if sweep.failed:
+        first = next(iter(sweep.failed.items()))
+        raise ConfigError(f"{len(sweep.failed)} study run(s) failed, e.g. {first[0]}: {first[1]}")
+    params = base.sensor.params
+    rows: list[dict[str, Any]] = []
+    for h in altitudes_m:
+        group = [r for r in sweep.rows if math.isclose(float(r["altitude"]), float(h))]
+        row: dict[str, Any] = {
+            "altitude_m": float(h),
+            "footprint_radius_m": footprint_radius(h, params),
+            "image_quality": image_quality(h, params),
+            "runs": len(group),
+        }
+        for key in STUDY_METRICS:
+            values = np.array(
+                [float(r[key]) for r in group if r.get(key) not in (None, "")], dtype=float
+            )
+            if values.size:
+                q25, med, q75 = np.percentile(values, [25, 50, 75])
+            else:
+                q25 = med = q75 = math.nan
+            row[f"{key}_median"] = float(med)
+            row[f"{key}_q25"] = float(q25)
+            row[f"{key}_q75"] = float(q75)
+        rows.append(row)
+    table = _markdown(rows, planner, base.name)
+    _write_csv(out / "study.csv", rows)
+    atomic_write_text(out / "study.md", table)
+    _plot(out / "sensor_study.png", rows, planner, base.name)
+    return StudyResult(rows=rows, table=table, out_dir=out)
+
+
+def _write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def _markdown(rows: Sequence[Mapping[str, Any]], planner: str, scenario: str) -> str:
+    header = ["altitude [m]", "r(h) [m]", "q(h) [-]", "runs", *STUDY_METRICS.values()]
+    lines = [
+        f"Sensor study: scenario {scenario}, planner {planner}; median [q25, q75] over seeds.",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
+    for row in rows:
+        cells = [
+            f"{row['altitude_m']:g}",
+            f"{row['footprint_radius_m']:.0f}",
+            f"{row['image_quality']:.3f}",
+            str(row["runs"]),
+        ]
+        for key in STUDY_METRICS:
+            med, q25, q75 = row[f"{key}_median"], row[f"{key}_q25"], row[f"{key}_q75"]
+            cells.append("-" if math.isnan(med) else f"{med:.3g} [{q25:.3g}, {q75:.3g}]")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _plot(path: Path, rows: Sequence[Mapping[str, Any]], planner: str, scenario: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = np.array([r["altitude_m"] for r in rows])
+    n = len(STUDY_METRICS) + 1
+    fig, axes = plt.subplots(n, 1, figsize=(6.0, 2.0 * n), sharex=True)
+    ax0 = axes[0]
+    ax0.plot(h, [r["footprint_radius_m"] for r in rows], "o-", color="tab:blue")
+    ax0.set_ylabel("r(h) [m]", color="tab:blue")
+    twin = ax0.twinx()
+    twin.plot(h, [r["image_quality"] for r in rows], "s--", color="tab:red")
+    twin.set_ylabel("q(h) [-]", color="tab:red")
+    twin.set_ylim(0, 1.05)
+    ax0.set_title(f"Sensor study: {scenario}, planner {planner}")
+    for ax, (key, label) in zip(axes[1:], STUDY_METRICS.items(), strict=True):
+        med = np.array([r[f"{key}_median"] for r in rows])
+        lo = np.array([r[f"{key}_q25"] for r in rows])
+        hi = np.array([r[f"{key}_q75"] for r in rows])
+        ax.fill_between(h, lo, hi, alpha=0.25)
+        ax.plot(h, med, "o-")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("altitude [m]")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".partial.png")
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    """Options of ``uavsim sensor-study``."""
+    parser.add_argument(
+        "--altitudes", default="50:400:50", help="start:stop:step or a,b,c [m] (50:400:50)"
+    )
+    parser.add_argument("--planner", choices=PLANNER_NAMES, default="aif", help="planner (aif)")
+    parser.add_argument("--seeds", type=int, default=10, help="seeds 1..N per altitude (10)")
+    parser.add_argument("--scenario", default="paper", help="scenario name or file (paper)")
+    parser.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="override the duration [s]"
+    )
+    parser.add_argument(
+        "--keep-step", action="store_true", help="keep the scenario's planner.step_m"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("runs/sensor-study"), help="study folder (resumed)"
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local processes")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+
+
+def parse_altitudes(text: str) -> list[float]:
+    """``"50:400:50"`` or ``"50,100,200"`` as altitudes [m]."""
+    if ":" in text:
+        return parse_range(text, "--altitudes")
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"--altitudes: expected numbers, got {text!r}") from None
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run the study and print its table."""
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers: must be >= 1, got {args.workers}")
+    result = run_study(
+        args.out,
+        scenario=args.scenario,
+        altitudes_m=parse_altitudes(args.altitudes),
+        planner=args.planner,
+        seeds=args.seeds,
+        duration_s=args.duration,
+        keep_step=args.keep_step,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=tqdm_progress(not args.quiet),
+    )
+    if not args.quiet:
+        print(f"wrote {result.out_dir}/study.md, study.csv, sensor_study.png")
+        print(result.table, end="")
+    return 0
