@@ -164,3 +164,27 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path: Path, kind: str) -> None:
     assert "Traceback" not in proc.stderr
     assert needle in lines[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_planner_threads_do_not_change_the_run(tmp_path: Path) -> None:
+    scenario = with_overrides(load_scenario("quick"), duration_s=6.0)
+    run_mission(scenario, tmp_path / "one", figures=False, threads=1)
+    run_mission(scenario, tmp_path / "two", figures=False, threads=2)
+    one = (tmp_path / "one" / "ticks.csv").read_bytes()
+    assert one == (tmp_path / "two" / "ticks.csv").read_bytes()
+
+
+def test_rejected_scenario_leaves_the_folder_reusable(tmp_path: Path) -> None:
+    text = (
+        Path(__file__).resolve().parent.parent / "uavsim" / "scenarios" / "quick.toml"
+    ).read_text()
+    path = tmp_path / "crowded.toml"
+    # as many assumed targets as cells: the planner's prior would be 1
+    path.write_text(text.replace("assumed_targets = 3", "assumed_targets = 2400"))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
+    assert not out.exists() or not any(out.iterdir())
+    assert (
+        main(["run", "quick", "--out", str(out), "--quiet", "--duration", "1", "--no-figures"])
+        == 0
+    )

@@ -118,7 +118,7 @@ class MissionResult:
 ProgressCallback = Callable[[int, int], None]
 
 
-def _planner_params(scenario: Scenario) -> PlannerParams:
+def _planner_params(scenario: Scenario, threads: int = 1) -> PlannerParams:
     spec = scenario.planner
     step = spec.step_m
     if step is None and len({scenario.step_m_for(a) for a in scenario.agents}) == 1:
@@ -130,6 +130,7 @@ def _planner_params(scenario: Scenario) -> PlannerParams:
         assumed_targets=float(scenario.assumed_targets),
         min_separation_m=spec.min_separation_m,
         reach_radius_m=spec.arrival_radius_m,
+        threads=threads,
     )
 
 
@@ -141,6 +142,7 @@ def run_mission(
     gui: bool = False,
     overwrite: bool = False,
     progress: ProgressCallback | None = None,
+    threads: int = 1,
 ) -> MissionResult:
     """Fly a scenario end to end.
 
@@ -160,6 +162,9 @@ def run_mission(
         Allow writing into a non-empty run folder.
     progress : callable, optional
         Called as ``progress(tick, n_ticks)`` after every tick.
+    threads : int
+        Worker threads for the planner's grid kernels (identical results; a sweep
+        running one mission per core should keep 1).
 
     Returns
     -------
@@ -172,8 +177,6 @@ def run_mission(
     steps_per_tick = timing.physics_steps_per_tick
     draw = scenario.output.figures if figures is None else figures
     folder = RunFolder(out_dir, overwrite=overwrite) if out_dir is not None else None
-    if folder is not None:
-        folder.write_scenario(scenario)
 
     # spawn(3)[:2] equals spawn(2): adding the planner's stream kept older runs identical
     seeds = np.random.SeedSequence(scenario.seed).spawn(3)
@@ -195,12 +198,16 @@ def run_mission(
             scenario.planner.name,
             grid,
             len(agents),
-            _planner_params(scenario),
+            _planner_params(scenario, threads),
             preprogrammed=[list(a.waypoints) for a in agents],
             rng=planner_rng,
         )
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    if folder is not None:
+        # only once the scenario has been accepted by the planner: a scenario rejected
+        # here leaves an empty folder that a corrected re-run may use
+        folder.write_scenario(scenario)
     tracker = MetricsTracker(grid, len(scenario.targets), timing.planner_dt_s, scenario.metrics)
     ever_observed = np.zeros(grid.shape, dtype=bool)
     max_alt_error = 0.0
@@ -374,6 +381,7 @@ def run_mission(
         if draw:
             _write_figures(folder.path, planner, record, grid, sim_time, "")
         folder.write_metrics(metrics)
+    planner.close()
     return MissionResult(
         metrics=metrics,
         record=record,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 from uavsim.errors import ConfigError
@@ -45,10 +46,19 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="planner worker threads (default: 2 where there are 2 cores; results do not "
+        "depend on it)",
+    )
 
 
 def run_command(args: argparse.Namespace) -> int:
     """Load, override, fly, and print a one-line summary."""
+    if args.threads < 1:
+        raise ConfigError(f"--threads: must be >= 1, got {args.threads}")
     scenario = load_scenario(args.scenario)
     if args.duration is not None and not args.duration > 0:
         raise ConfigError(f"--duration: must be > 0, got {args.duration}")
@@ -72,6 +82,7 @@ def run_command(args: argparse.Namespace) -> int:
         gui=args.gui,
         overwrite=args.overwrite,
         progress=stderr_progress(not args.quiet),
+        threads=args.threads,
     )
     if not args.quiet:
         m = result.metrics
