@@ -262,3 +262,31 @@ def test_with_overrides_returns_a_new_validated_scenario() -> None:
         with_overrides(base, controller="mpc")
     with pytest.raises(ScenarioError, match=r"timing\.duration_s"):
         with_overrides(base, duration_s=-1.0)
+
+
+def test_controller_tables_round_trip_and_reach_the_agents() -> None:
+    from uavsim.scenario import load_scenario, parse_scenario, scenario_to_toml
+
+    base = (
+        Path(__file__).resolve().parent.parent / "uavsim" / "scenarios" / "quick.toml"
+    ).read_text()
+    text = (
+        base
+        + "\n[controller.pid.gains]\npos_p_xy = 1.1\n\n[controller.lqr.weights]\npos_xy = 2.0\n"
+    )
+    scenario = parse_scenario(text)
+    assert parse_scenario(scenario_to_toml(scenario)) == scenario
+    options = scenario.controller_options(scenario.agents[0])
+    assert options["gains"].pos_p_xy == 1.1
+    assert load_scenario("quick").controller_options(scenario.agents[0]) == {}
+
+
+def test_too_many_assumed_targets_names_the_key() -> None:
+    from uavsim.errors import ScenarioError
+    from uavsim.scenario import parse_scenario
+
+    base = (
+        Path(__file__).resolve().parent.parent / "uavsim" / "scenarios" / "quick.toml"
+    ).read_text()
+    with pytest.raises(ScenarioError, match=r"planner\.assumed_targets"):
+        parse_scenario(base.replace("assumed_targets = 3", "assumed_targets = 2400"))

@@ -224,6 +224,7 @@ def run_mission(
                     VEHICLES[agent.vehicle],
                     (agent.start_xy[0], agent.start_xy[1], agent.altitude_m),
                     agent.controller,
+                    options=scenario.controller_options(agent),
                 )
             )
         wind = scenario.wind.wind_model(float(altitudes.mean()))

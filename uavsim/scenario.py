@@ -57,6 +57,7 @@ from models.sensor import SensorParams, footprint_radius
 from models.targets import DEFAULT_TARGET_SIZE_M, TargetSpec
 from models.wind import WindModel, dryden_low_altitude
 from planner.registry import PLANNERS
+from uavsim.control.config import controller_options
 from uavsim.errors import ScenarioError
 from uavsim.metrics import MetricsParams
 
@@ -386,6 +387,13 @@ class Scenario:
     metrics: MetricsParams = field(default_factory=MetricsParams)
     seed: int = 0
     description: str = ""
+    #: ``{"pid": {"gains": {...}}, "lqr": {"weights": {...}}}``: the ``[controller]``
+    #: tables (what ``uavsim tune --optimize`` prints), overriding default gains.
+    controller: Mapping[str, Any] = field(default_factory=dict)
+
+    def controller_options(self, agent: AgentSpec) -> dict[str, Any]:
+        """Keyword options for the agent's controller (tuned gains or weights)."""
+        return controller_options(agent.controller, agent.vehicle, self.controller, "controller")
 
     @property
     def grid(self) -> Grid:
@@ -838,7 +846,14 @@ def scenario_from_dict(
     wind = _read_wind(top)
     output = _read_output(top)
     metrics = _read_metrics(top)
+    controller = _read_controller(top, agents, source)
     top.finish()
+    grid_cells = map_spec.grid.rows * map_spec.grid.cols
+    if planner.assumed_targets is not None and planner.assumed_targets >= grid_cells:
+        top.fail(
+            "planner.assumed_targets",
+            f"must be fewer than the {grid_cells} cells of the map, got {planner.assumed_targets}",
+        )
     if output.snapshot_every_s is not None and output.snapshot_every_s < timing.planner_dt_s:
         top.fail(
             "output.snapshot_every_s",
@@ -859,7 +874,36 @@ def scenario_from_dict(
         wind=wind,
         output=output,
         metrics=metrics,
+        controller=controller,
     )
+
+
+def _read_controller(top: _Checker, agents: Sequence[AgentSpec], source: str) -> dict[str, Any]:
+    table = top.raw("controller", {})
+    if not isinstance(table, Mapping):
+        top.fail("controller", "expected a table")
+    suffix = f" (in {source})" if source else ""
+
+    def fail(message: str) -> None:
+        raise ScenarioError(message + suffix)
+
+    class _Error(Exception):
+        pass
+
+    for agent in agents:
+        try:
+            controller_options(agent.controller, agent.vehicle, table, "controller", _Error)
+        except _Error as exc:
+            fail(str(exc))
+    for name in table:
+        try:
+            controller_options(name, "recon", table, "controller", _Error)
+        except _Error as exc:
+            fail(str(exc))
+    return {
+        name: {kind: dict(values) for kind, values in entry.items()}
+        for name, entry in table.items()
+    }
 
 
 def parse_scenario(
@@ -975,6 +1019,11 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         "targets": [dataclasses.asdict(t) for t in scenario.targets],
         "occluders": [dataclasses.asdict(o) for o in scenario.occluders],
     }
+    if scenario.controller:
+        doc["controller"] = {
+            name: {kind: dict(values) for kind, values in entry.items()}
+            for name, entry in scenario.controller.items()
+        }
     return _drop_none(doc)
 
 
@@ -1040,6 +1089,12 @@ def scenario_to_toml(scenario: Scenario) -> str:
         lines.append(f"[{table}]")
         for key, value in doc[table].items():
             lines.append(f"{key} = {_toml_value(value)}")
+    for name, entry in doc.get("controller", {}).items():
+        for kind, values in entry.items():
+            lines.append("")
+            lines.append(f"[controller.{name}.{kind}]")
+            for key, value in values.items():
+                lines.append(f"{key} = {_toml_value(value)}")
     for array in _ARRAY_ORDER:
         for item in doc[array]:
             lines.append("")
