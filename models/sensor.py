@@ -32,6 +32,9 @@ import numpy as np
 
 from models.grid import Grid, Window
 
+#: How a visible target in the footprint is detected (see :class:`SensorParams`).
+DETECTION_MODELS = ("certain", "ttpf")
+
 
 @dataclass(frozen=True)
 class SensorParams:
@@ -60,6 +63,10 @@ class SensorParams:
         with altitude (it scales with the ground sample distance).
     false_detection_rate : float
         Expected false detections per observation [1/tick]; 0 means none.
+    detection : str
+        ``"certain"`` (the paper: every visible target in the footprint is detected) or
+        ``"ttpf"``: a visible target is detected with probability ``q(h)``, the
+        Johnson-criteria task probability, so a higher, wider view also misses more.
     """
 
     fov_deg: float = 90.0
@@ -72,6 +79,7 @@ class SensorParams:
     sigma_pos_ref_m: float = 1.0
     sigma_pos_ref_altitude_m: float = 100.0
     false_detection_rate: float = 0.0
+    detection: str = "certain"
 
     def __post_init__(self) -> None:
         if not 0.0 < self.fov_deg < 180.0:
@@ -88,6 +96,10 @@ class SensorParams:
             value = getattr(self, name)
             if not 0.0 <= value < 1.0:
                 raise ValueError(f"{name}: must be in [0, 1), got {value!r}")
+        if self.detection not in DETECTION_MODELS:
+            raise ValueError(
+                f"detection: must be one of {', '.join(DETECTION_MODELS)}, got {self.detection!r}"
+            )
         if not self.false_detection_rate >= 0:
             raise ValueError(
                 f"false_detection_rate: must be >= 0, got {self.false_detection_rate!r}"
@@ -140,6 +152,13 @@ def max_scores(altitude_m: float, params: SensorParams) -> tuple[float, float]:
     """``(mT_max(h), mF_max(h))``: the peak positive and negative scores [-]."""
     q = image_quality(altitude_m, params)
     return params.mt_factor * q, params.mf_factor * q
+
+
+def detection_probability(altitude_m: float, params: SensorParams) -> float:
+    """Probability that a visible target in the footprint is detected [-]."""
+    if params.detection == "ttpf":
+        return image_quality(altitude_m, params)
+    return 1.0
 
 
 def position_sigma(altitude_m: float, params: SensorParams) -> float:

@@ -263,3 +263,30 @@ def test_quick_scenario_pieces_work_together() -> None:
         assert 0 in seen  # the target under the first waypoint
     finally:
         pb.disconnect(physicsClientId=cid)
+
+
+def test_ttpf_detection_misses_with_probability_one_minus_q(client: int) -> None:
+    from models.sensor import detection_probability, image_quality
+
+    # 256 pixels across the 80 m view: 8 pixels on a 2.5 m target, q(40 m) = 1/2
+    params = SensorParams(pixels=256, detection="ttpf")
+    q = image_quality(40.0, params)
+    assert 0.2 < q < 0.8
+    assert detection_probability(40.0, params) == q
+    assert detection_probability(40.0, SensorParams()) == 1.0
+    bodies = create_target_bodies(client, [TargetSpec((110.0, 65.0))])
+    sensor = RaycastSensor(params, np.random.default_rng(3))
+    hits = sum(
+        len(sensor.observe(client, CAMERA, bodies.live(), (), GRID).detections) for _ in range(400)
+    )
+    assert abs(hits / 400 - q) < 4 * np.sqrt(q * (1 - q) / 400)
+    again = RaycastSensor(params, np.random.default_rng(3))
+    assert hits == sum(
+        len(again.observe(client, CAMERA, bodies.live(), (), GRID).detections) for _ in range(400)
+    )
+    certain = _sensor()
+    assert all(
+        certain.observe(client, CAMERA, bodies.live(), (), GRID).detections for _ in range(20)
+    )
+    with pytest.raises(ValueError, match=r"^detection"):
+        SensorParams(detection="sometimes")

@@ -42,7 +42,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from models.grid import Grid, Window
-from models.sensor import SensorParams, footprint_radius, position_sigma
+from models.sensor import (
+    SensorParams,
+    detection_probability,
+    footprint_radius,
+    position_sigma,
+)
 from uavsim._pybullet import pb
 from uavsim.bodies import LiveTarget
 from uavsim.scenario import SensorSpec
@@ -306,8 +311,12 @@ class RaycastSensor:
             hits = ray_first_hits(client_id, ray_from, ray_to, self.num_threads)
             n_rays += len(in_view)
             sigma = position_sigma(altitude, self.params)
+            p_detect = detection_probability(altitude, self.params)
             for t, hit in sorted(zip(in_view, hits, strict=True), key=lambda pair: pair[0].index):
                 if int(hit) != t.body_id:
+                    continue
+                # drawn only under the "ttpf" model, so "certain" runs keep their stream
+                if p_detect < 1.0 and self.rng.random() >= p_detect:
                     continue
                 noise = self.rng.normal(0.0, sigma, size=2)
                 detections.append(

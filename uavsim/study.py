@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from models.sensor import footprint_radius, image_quality
+from models.sensor import DETECTION_MODELS, footprint_radius, image_quality
 from uavsim.errors import ConfigError
 from uavsim.outputs import atomic_write_text
 from uavsim.scenario import PLANNER_NAMES, load_scenario
@@ -76,6 +76,7 @@ def run_study(
     seeds: int = 10,
     duration_s: float | None = None,
     keep_step: bool = False,
+    detection: str = "ttpf",
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -98,6 +99,11 @@ def run_study(
         Override the mission duration [s].
     keep_step : bool
         Keep the scenario's ``planner.step_m`` instead of half the sensor radius.
+    detection : str
+        Sensor detection model (``models.sensor.DETECTION_MODELS``). The default
+        ``"ttpf"`` detects a visible target with probability ``q(h)``, which is what
+        makes a higher, wider view pay with missed targets; ``"certain"`` is the
+        paper's sensor, which only weakens the evidence with altitude.
     workers, scheduler, progress
         As :func:`uavsim.sweep.run_sweep`.
 
@@ -117,7 +123,11 @@ def run_study(
             f"--planner: unknown planner {planner!r}; known: {', '.join(PLANNER_NAMES)}"
         )
     base = load_scenario(scenario)
-    fixed: list[tuple[str, Any]] = [("planner.name", planner)]
+    if detection not in DETECTION_MODELS:
+        raise ConfigError(
+            f"--detection: must be one of {', '.join(DETECTION_MODELS)}, got {detection!r}"
+        )
+    fixed: list[tuple[str, Any]] = [("planner.name", planner), ("sensor.detection", detection)]
     if not keep_step:
         fixed.append(("planner.step_m", None))
     if duration_s is not None:
@@ -239,6 +249,12 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "--altitudes", default="50:400:50", help="start:stop:step or a,b,c [m] (50:400:50)"
     )
     parser.add_argument("--planner", choices=PLANNER_NAMES, default="aif", help="planner (aif)")
+    parser.add_argument(
+        "--detection",
+        choices=DETECTION_MODELS,
+        default="ttpf",
+        help="detection model: ttpf (probability q(h), default) or certain (the paper's)",
+    )
     parser.add_argument("--seeds", type=int, default=10, help="seeds 1..N per altitude (10)")
     parser.add_argument("--scenario", default="paper", help="scenario name or file (paper)")
     parser.add_argument(
@@ -278,6 +294,7 @@ def run_command(args: argparse.Namespace) -> int:
         seeds=args.seeds,
         duration_s=args.duration,
         keep_step=args.keep_step,
+        detection=args.detection,
         workers=args.workers,
         scheduler=args.scheduler,
         progress=tqdm_progress(not args.quiet),
