@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 
 from uavsim.errors import ConfigError
@@ -49,9 +48,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--threads",
         type=int,
-        default=min(2, os.cpu_count() or 1),
-        help="planner worker threads (default: 2 where there are 2 cores; results do not "
-        "depend on it)",
+        default=1,
+        help="planner worker threads (default 1; results do not depend on it, and on "
+        "2 cores a second thread measured slower)",
     )
 
 
