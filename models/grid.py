@@ -12,6 +12,7 @@ centres lie.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,19 @@ class Window:
     def is_empty(self) -> bool:
         """True when the block holds no cell."""
         return self.i1 <= self.i0 or self.j1 <= self.j0
+
+
+def bounding_window(windows: Sequence[Window]) -> Window:
+    """Smallest block holding every non-empty window (empty if there is none)."""
+    live = [w for w in windows if not w.is_empty]
+    if not live:
+        return Window(0, 0, 0, 0)
+    return Window(
+        min(w.i0 for w in live),
+        max(w.i1 for w in live),
+        min(w.j0 for w in live),
+        max(w.j1 for w in live),
+    )
 
 
 @dataclass(frozen=True)

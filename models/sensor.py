@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.grid import Grid, Window
+from models.grid import Grid, Window, bounding_window
 
 #: How a visible target in the footprint is detected (see :class:`SensorParams`).
 DETECTION_MODELS = ("certain", "ttpf")
@@ -203,14 +203,6 @@ class ScoreWindow:
     positive_windows: tuple[Window, ...] = ()
 
 
-def _union(a: Window, b: Window) -> Window:
-    if a.is_empty:
-        return b
-    if b.is_empty:
-        return a
-    return Window(min(a.i0, b.i0), max(a.i1, b.i1), min(a.j0, b.j0), max(a.j1, b.j1))
-
-
 def observation_scores(
     grid: Grid,
     params: SensorParams,
@@ -277,9 +269,7 @@ def observation_scores(
 
     patch_radius = max(3.0 * sigma_pos, grid.cell_m * math.sqrt(0.5))
     patches = [grid.window(est, patch_radius) for est in estimates]
-    win = foot_win
-    for patch in patches:
-        win = _union(win, patch)
+    win = bounding_window([foot_win, *patches])
 
     dx, dy = grid.window_offsets(nadir, win)
     inv_two_sigma2 = 1.0 / (2.0 * sigma * sigma)

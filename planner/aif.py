@@ -41,7 +41,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from models.grid import Grid, Window
+from models.grid import Grid, Window, bounding_window
 from models.sensor import ScoreWindow
 from planner._checks import check_topology
 from planner.evidence import _fuse_negative_kernel, _fuse_positive_kernel
@@ -246,25 +246,13 @@ def _merge_windows(windows: Sequence[Window]) -> list[Window]:
         for w in merged:
             for k, other in enumerate(out):
                 if _overlaps(w, other):
-                    out[k] = _bounding_window([w, other])
+                    out[k] = bounding_window([w, other])
                     changed = True
                     break
             else:
                 out.append(w)
         merged = out
     return merged
-
-
-def _bounding_window(windows: Sequence[Window]) -> Window:
-    live = [w for w in windows if not w.is_empty]
-    if not live:
-        return Window(0, 0, 0, 0)
-    return Window(
-        min(w.i0 for w in live),
-        max(w.i1 for w in live),
-        min(w.j0 for w in live),
-        max(w.j1 for w in live),
-    )
 
 
 class ActiveInferencePlanner:
@@ -373,18 +361,6 @@ class ActiveInferencePlanner:
         return self._observed.copy()
 
     @property
-    def observed_view(self) -> np.ndarray:
-        """Read-only view of the cells observed at the last tick (no copy)."""
-        view = self._observed.view()
-        view.setflags(write=False)
-        return view
-
-    @property
-    def last_box(self) -> Window:
-        """Bounding block of the last tick's score windows (empty before any tick)."""
-        return self._last_box
-
-    @property
     def free_energy(self) -> np.ndarray:
         """``F`` of the last tick [nats]; ``+inf`` where it did not observe."""
         return np.where(self._observed, self._free_energy, np.inf)
@@ -465,7 +441,7 @@ class ActiveInferencePlanner:
         self._spare_box_f, self._box_f = self._box_f, region_f
 
         # 2. this tick's scores, combined over agents on their bounding box
-        box = _bounding_window([o.scores.window for o in observations])
+        box = bounding_window([o.scores.window for o in observations])
         prev = self._last_box
         if not prev.is_empty:
             self._observed[prev.slices] = False
@@ -495,8 +471,8 @@ class ActiveInferencePlanner:
         s_f = self._s_f[box.slices]
         np.subtract(1.0, keep, out=s_f)
         regions = _merge_windows(positive)
-        self._box_f = _bounding_window([self._box_f, box])
-        self._box_t = _bounding_window([self._box_t, *regions])
+        self._box_f = bounding_window([self._box_f, box])
+        self._box_t = bounding_window([self._box_t, *regions])
         saved = [
             (
                 r,

@@ -81,9 +81,7 @@ def _interior_part(region: Window, shape: tuple[int, int]) -> Window:
 
 def _ring_in(stencil: Stencil, region: Window) -> np.ndarray:
     """Indices (into the ring tables) of the ring cells inside ``region``."""
-    cols = stencil.shape[1]
-    ring_i = stencil.ring_flat // cols
-    ring_j = stencil.ring_flat % cols
+    ring_i, ring_j = stencil.ring_rows, stencil.ring_cols
     inside = (
         (ring_i >= region.i0) & (ring_i < region.i1) & (ring_j >= region.j0) & (ring_j < region.j1)
     )

@@ -58,6 +58,8 @@ class Stencil:
         In-map neighbour count ``N`` of each cell.
     n_interior : int
         ``N`` of the interior cells (8 or 6).
+    ring_rows, ring_cols : ndarray of int, shape (n_ring,)
+        Row and column of each outer-ring cell.
     ring_flat : ndarray of int, shape (n_ring,)
         Flat indices of the outer-ring cells.
     ring_members : ndarray of int, shape (n_ring, K)
@@ -73,6 +75,8 @@ class Stencil:
     topology: str
     n_neighbours: np.ndarray
     n_interior: int
+    ring_rows: np.ndarray
+    ring_cols: np.ndarray
     ring_flat: np.ndarray
     ring_members: np.ndarray
     ring_valid: np.ndarray
@@ -115,7 +119,7 @@ def get_stencil(shape: tuple[int, int], topology: str) -> Stencil:
                 members[r, slot] = ii * cols + jj
                 valid[r, slot] = True
     weight = 1.0 / (counts[ring_i, ring_j] + 1.0)
-    for arr in (counts, members, valid, weight):
+    for arr in (counts, members, valid, weight, ring_i, ring_j):
         arr.setflags(write=False)
     flat = (ring_i * cols + ring_j).astype(np.int64)
     flat.setflags(write=False)
@@ -124,6 +128,8 @@ def get_stencil(shape: tuple[int, int], topology: str) -> Stencil:
         topology=topology,
         n_neighbours=counts,
         n_interior=n_interior,
+        ring_rows=ring_i,
+        ring_cols=ring_j,
         ring_flat=flat,
         ring_members=members,
         ring_valid=valid,

@@ -7,7 +7,8 @@ Each benchmark kind lives in its own module exposing ``configure_parser(parser)`
 from __future__ import annotations
 
 import argparse
-import importlib
+
+from uavsim._subcommands import add_subcommands
 
 #: (kind, module, one-line help)
 BENCHMARKS: tuple[tuple[str, str, str], ...] = (
@@ -18,12 +19,7 @@ BENCHMARKS: tuple[tuple[str, str, str], ...] = (
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     """Add one sub-command per benchmark kind."""
-    sub = parser.add_subparsers(dest="bench_kind", metavar="KIND", required=True)
-    for name, module_name, help_text in BENCHMARKS:
-        module = importlib.import_module(module_name)
-        kind_parser = sub.add_parser(name, help=help_text, description=help_text)
-        module.configure_parser(kind_parser)
-        kind_parser.set_defaults(_bench_run=module.run_command)
+    add_subcommands(parser, BENCHMARKS, dest="bench_kind", metavar="KIND", run_attr="_bench_run")
 
 
 def run_command(args: argparse.Namespace) -> int:

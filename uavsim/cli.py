@@ -8,11 +8,11 @@ into one-line messages with exit status 2 (never a traceback).
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from collections.abc import Sequence
 
 import uavsim._pybullet  # noqa: F401  (first: imports PyBullet without its stderr banner)
+from uavsim._subcommands import add_subcommands
 from uavsim.errors import UavsimError
 
 #: (command, module, one-line help). ``bench`` has its own sub-commands.
@@ -33,12 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="uavsim",
         description="Headless physics-based simulator of reconnaissance UAVs.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, module_name, help_text in COMMANDS:
-        module = importlib.import_module(module_name)
-        cmd_parser = sub.add_parser(name, help=help_text, description=help_text)
-        module.configure_parser(cmd_parser)
-        cmd_parser.set_defaults(_run=module.run_command)
+    add_subcommands(parser, COMMANDS, dest="command", metavar="COMMAND", run_attr="_run")
     return parser
 
 

@@ -209,7 +209,6 @@ def run_mission(
         # here leaves an empty folder that a corrected re-run may use
         folder.write_scenario(scenario)
     tracker = MetricsTracker(grid, len(scenario.targets), timing.planner_dt_s, scenario.metrics)
-    ever_observed = np.zeros(grid.shape, dtype=bool)
     max_alt_error = 0.0
     max_tilt = 0.0
 
@@ -277,9 +276,6 @@ def run_mission(
                 # 3. fuse and plan
                 result = planner.tick(observations)
                 record.last_tick = result
-                box = planner.last_box
-                if not box.is_empty:
-                    ever_observed[box.slices] |= planner.observed_view[box.slices]
                 # 4. control
                 if on_arrival:
                     dist = np.hypot(*(current_wp - positions[:, :2]).T)
@@ -371,7 +367,6 @@ def run_mission(
             "detections": int(sum(record.detections)),
             "detections_per_target": list(record.detections),
             "targets_detected": int(sum(1 for d in record.detections if d > 0)),
-            "coverage_fraction": float(ever_observed.mean()),
             "max_altitude_error_m": max_alt_error,
             "agents_lost": _lost_agents(final_positions, altitudes, grid),
             "altitude_held": bool(max_alt_error <= ALTITUDE_TOLERANCE_M),
