@@ -677,18 +677,28 @@ def deconflict(
     """
     pts = np.array(waypoints, dtype=float)
     n = pts.shape[0]
+    # Points as complex numbers x + iy: a pass is then a handful of numpy calls on
+    # (n, n) arrays, which is what a pass costs for a team of ten.
+    z = pts[:, 0] + 1j * pts[:, 1]
     upper = np.triu(np.ones((n, n), dtype=bool), k=1)
-    east = np.array([1.0, 0.0])
+    lo_x, hi_x = 0.5 * grid.cell_m, grid.width_m - 0.5 * grid.cell_m
+    lo_y, hi_y = 0.5 * grid.cell_m, grid.height_m - 0.5 * grid.cell_m
     for _ in range(iterations):
-        delta = pts[None, :, :] - pts[:, None, :]  # [a, b] = pts[b] - pts[a]
-        dist = np.hypot(delta[..., 0], delta[..., 1])
-        short = upper & (dist < min_separation_m - 1e-6)
+        delta = z[None, :] - z[:, None]  # [a, b] = z[b] - z[a]
+        dist = np.abs(delta)
+        short = dist < min_separation_m - 1e-6
+        short &= upper
         if not short.any():
             break
-        safe = np.where(dist > 1e-9, dist, 1.0)
-        direction = np.where((dist > 1e-9)[..., None], delta / safe[..., None], east)
+        a, b = np.nonzero(short)
+        gap = dist[a, b]
+        apart = gap > 1e-9
+        direction = np.where(apart, delta[a, b] / np.where(apart, gap, 1.0), 1.0)  # east
         # overshoot the half-shortfall slightly so that pairs settle in few passes
-        push = np.where(short, 0.5 * (min_separation_m - dist) + 1e-6, 0.0)[..., None] * direction
-        pts = pts - push.sum(axis=1) + push.sum(axis=0)
-        pts = grid.clip_xy(pts)
-    return pts
+        push = (0.5 * (min_separation_m - gap) + 1e-6) * direction
+        moves = np.zeros(n, dtype=complex)
+        np.add.at(moves, a, -push)
+        np.add.at(moves, b, push)
+        z = z + moves
+        z = np.clip(z.real, lo_x, hi_x) + 1j * np.clip(z.imag, lo_y, hi_y)
+    return np.column_stack([z.real, z.imag])

@@ -218,6 +218,10 @@ def fuse_infer_negative(
     (``L = 1/2`` gives ``0.5 p / (0.5 p + 0.5 (1 - p)) = p`` exactly in binary floating
     point); with the literal likelihood the prior is restored explicitly. Cells with a
     positive score are handled afterwards by the general path.
+
+    The equations are rearranged to need few passes: with ``den = 1 - m_t s_f`` and
+    ``r = (1 - s_f) / den``, eq. (16)-(17) read ``m_t' = m_t r`` and
+    ``1 - m_f' = (1 - m_f) r``, so the pignistic ``q = (m_t' + (1 - m_f')) / 2``.
     """
     rows, cols = m_t.shape
     step = block_rows(cols)
@@ -232,43 +236,40 @@ def fuse_infer_negative(
         b = (slice(i0, i1), slice(int(span[0]), int(span[-1]) + 1))
         mt, mf, pr, s, kp = m_t[b], m_f[b], prior[b], s_f[b], keep[b]
         p_obs = p_obs_out[b]
-        t1, t2, t3, den, q, omq = scratch.take(i1 - i0, int(span[-1]) + 1 - int(span[0]))
-        # eq. (16)-(17) with den = 1 - m_t s_f
-        np.multiply(mt, s, out=den)
-        np.subtract(1.0, den, out=den)
-        np.add(mt, mf, out=t2)
-        np.subtract(1.0, t2, out=t2)
-        t2 *= s
-        t2 += mf
-        np.divide(t2, den, out=mf)
-        mt *= kp
-        mt /= den
-        # eq. (25): q = 1/2 + d and 1 - q = 1/2 - d with d = (m_t - m_f) / 2
-        np.subtract(mt, mf, out=t1)
-        t1 *= 0.5
-        np.add(t1, 0.5, out=q)
-        np.subtract(0.5, t1, out=omq)
+        ratio, cf, t1, t2, q, omq = scratch.take(i1 - i0, int(span[-1]) + 1 - int(span[0]))
+        # eq. (16)-(17)
+        np.multiply(mt, s, out=t1)
+        np.subtract(1.0, t1, out=t1)
+        np.divide(kp, t1, out=ratio)
+        mt *= ratio
+        np.subtract(1.0, mf, out=cf)
+        cf *= ratio
+        np.subtract(1.0, cf, out=mf)
+        # eq. (25); q < 1 - 1e-12 here: diffusion leaves m_t <= 1 - (N/(N+1))^(N+1) <= 3/4
+        # and a negative score only lowers it, so only the lower clip can bite.
+        np.add(mt, cf, out=q)
+        q *= 0.5
+        np.maximum(q, PROB_CLIP, out=q)
+        np.subtract(1.0, q, out=omq)
         # eq. (20)-(23)
         if pignistic_likelihood:
             # L = (1 - s_f) / 2, so p(phi) = L p + (1 - L)(1 - p) = 1/2 + s_f (1/2 - p);
-            # it lies in [min(L, 1-L), max(L, 1-L)], far inside the clipping range.
-            np.subtract(0.5, pr, out=t2)
-            t2 *= s
-            np.add(t2, 0.5, out=p_obs)
-            np.multiply(kp, 0.5, out=t3)
-            t3 *= pr  # L p
-            np.divide(t3, p_obs, out=pr)
+            # it lies in [min(L, 1-L), max(L, 1-L)], inside the clipping range as
+            # s_f < 1 (the sensor's peak scores are below 1).
+            np.subtract(0.5, pr, out=t1)
+            t1 *= s
+            np.add(t1, 0.5, out=p_obs)
+            np.multiply(kp, 0.5, out=t2)
+            t2 *= pr  # L p
+            np.divide(t2, p_obs, out=pr)
             oc = p_obs
         else:
             # L = s_t = 0: p(phi) = 1 - p and the posterior is 0 on observed cells.
             np.subtract(1.0, pr, out=p_obs)
             np.copyto(pr, 0.0, where=observed[b])
-            oc = _clipped(p_obs, den)
+            oc = np.clip(p_obs, PROB_CLIP, _HI, out=cf)
         # eq. (27), clipped, as sum_theta q ln(q / (post p(phi)))
-        if _needs_clip(t1):  # |d| close to 1/2: q or 1 - q beyond the clip
-            np.clip(q, PROB_CLIP, _HI, out=q)
-            np.subtract(1.0, q, out=omq)
-        pc = _clipped(pr, t3)
+        pc = np.clip(pr, PROB_CLIP, _HI, out=ratio)
         np.multiply(pc, oc, out=t1)
         np.divide(q, t1, out=t1)
         np.log(t1, out=t1)
@@ -279,15 +280,3 @@ def fuse_infer_negative(
         np.log(t2, out=t2)
         t2 *= omq
         np.add(t1, t2, out=f_out[b])
-
-
-def _needs_clip(half_diff: np.ndarray) -> bool:
-    """True when ``q = 1/2 + d`` leaves ``[PROB_CLIP, 1 - PROB_CLIP]`` somewhere."""
-    return bool(half_diff.max() > 0.5 - PROB_CLIP or half_diff.min() < PROB_CLIP - 0.5)
-
-
-def _clipped(values: np.ndarray, spare: np.ndarray) -> np.ndarray:
-    """``values`` clipped to the probability range, into ``spare`` only if needed."""
-    if values.min() < PROB_CLIP or values.max() > _HI:
-        return np.clip(values, PROB_CLIP, _HI, out=spare)
-    return values

@@ -278,7 +278,10 @@ class MetricsTracker:
         # q = (1 + d) / 2 with d = m_t - m_f: sum q^2 = (cells + 2 sum d + sum d^2) / 4
         d = np.subtract(m_t, m_f, out=self._diff)
         flat = d.ravel()
-        total = 0.25 * (self._cells + 2.0 * float(flat.sum()) + float(np.dot(flat, flat)))
+        # einsum, not np.dot: a BLAS dot of this size may start threads, which measured
+        # 40x slower (8 ms) on a 2-core machine with another process busy.
+        squares = float(np.einsum("i,i->", flat, flat))
+        total = 0.25 * (self._cells + 2.0 * float(flat.sum()) + squares)
         cells = {
             self.grid.cell_of(targets_xy[k])
             for k in range(self.n_targets)
