@@ -245,11 +245,10 @@ def fuse_infer_negative(
         np.subtract(1.0, mf, out=cf)
         cf *= ratio
         np.subtract(1.0, cf, out=mf)
-        # eq. (25); q < 1 - 1e-12 here: diffusion leaves m_t <= 1 - (N/(N+1))^(N+1) <= 3/4
-        # and a negative score only lowers it, so only the lower clip can bite.
+        # eq. (25), clipped (one pass, as cheap as testing whether it is needed)
         np.add(mt, cf, out=q)
         q *= 0.5
-        np.maximum(q, PROB_CLIP, out=q)
+        np.clip(q, PROB_CLIP, _HI, out=q)
         np.subtract(1.0, q, out=omq)
         # eq. (20)-(23)
         if pignistic_likelihood:
