@@ -29,3 +29,23 @@ def test_models_and_planner_do_not_import_pybullet() -> None:
             text = path.read_text()
             assert "import pybullet" not in text, path
             assert "from uavsim" not in text, path
+
+
+def _blas_threads_after_import(env_value: str | None) -> str:
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if env_value is not None:
+        env["OPENBLAS_NUM_THREADS"] = env_value
+    code = "import os, uavsim; print(os.environ['OPENBLAS_NUM_THREADS'])"
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
+    return out.stdout.strip()
+
+
+def test_uavsim_defaults_blas_to_one_thread_but_respects_the_user() -> None:
+    assert _blas_threads_after_import(None) == "1"
+    assert _blas_threads_after_import("3") == "3"
