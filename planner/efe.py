@@ -3,29 +3,56 @@ r"""An expected-free-energy planner, ``efe`` (issue 5; our variant, not the pape
 The paper's agent moves toward the cell of least *variational* free energy inside its
 current footprint (Section 8): it looks only at what it sees now. An active-inference
 agent that plans chooses the policy of least *expected* free energy ``G`` of the
-observations it would make. Here a policy is one of ``K`` candidate headings ``h_k``
-(default 16); flying it puts the nadir at ``x_k = x + step h_k`` (clipped to the map)
-at the next waypoint, and the sensor would then observe the predicted footprint
-``D_k``: the cells within the sensor radius ``r`` of ``x_k``.
+observations it would make. Here a policy is a displacement ``u`` of the waypoint: one
+of ``K`` candidate headings ``h_k`` (default 16) flown at each of the step fractions
+``f`` (default 1, 1/2, 1/4 of the waypoint step), or hovering (``u = 0``, fraction 0).
+Flying it puts the nadir at ``x_u = x + u`` (clipped to the map) at the next waypoint,
+and the sensor would then observe the predicted footprint ``D_u``: the cells within the
+sensor radius ``r`` of ``x_u``.
 
 Derivation
 ----------
 Per cell ``c`` the hidden state is ``theta_c in {T, F}`` (a target / empty) and the
 outcome is ``o_c in {1, 0}`` (detected / not). The agent's belief is its generative
-model, the fused evidence map: the pignistic probability ``p_c = q_t = (1 + m_t - m_f)
-/ 2`` (eq. 25). The sensor model is the score profile of the footprint: a target at
-ground distance ``d`` from the nadir is detected with probability
-``w(d) = exp(-d^2 / (2 r^2))`` (the shape of the scores, ``sigma = r``; no false
-detections, so ``P(o=1 | F) = 0``). Cells are independent given the policy, so ``G``
-is a sum over cells. With a preference ``p~(o)`` over outcomes, the standard
-decomposition (Friston et al. 2015; Parr & Friston 2019) is
+model, the fused evidence map ``(m_t, m_f)``.
+
+*State transitions.* Targets move, so a cell's state is not fixed between two looks.
+We model it as a Markov chain with a constant hazard: at every tick, with probability
+``lambda = 1 / T`` (``memory_ticks``), the cell's state is redrawn and what was seen of
+it says nothing any more. Evidence gathered at the tick ``l_c`` the cell was last
+observed therefore still holds at the tick ``n + 1`` of the policy's observation with
+probability ``alpha_c = exp(-tau_c / T)``, ``tau_c = n + 1 - l_c`` (``l_c = 0`` for a
+cell never observed, whose masses are vacuous anyway). In belief-function terms this
+is Shafer's discounting with reliability ``alpha_c``: the predictive masses are
+``alpha_c m_t`` and ``alpha_c m_f``, the rest uncommitted, so the belief relaxes toward
+the vacuous one with the time since the cell was seen. The predictive probability of a
+target is the pignistic one (eq. 25) of the discounted masses,
 
 .. math::
 
-    G_k = \sum_{c \in D_k} \Big(
-          - \underbrace{E_{q(o_c|\pi_k)}\, D_{KL}[q(\theta_c|o_c) \,\|\, q(\theta_c)]}
+    p_c = \tfrac12 \big(1 + \alpha_c (m_{t,c} - m_{f,c})\big).
+
+The map's own diffusion (eq. 12-13) does not play this part: it fades ``m_f`` only at
+the edges of the observed land, so without the transition model a cell seen once is
+worth almost nothing ever after, however long ago it was seen. The default
+``T = r / cell_m`` ticks is the time the fastest target the map can follow (one cell per
+tick, see :mod:`planner.aif`) needs to come from outside a footprint to its nadir, i.e.
+after which a footprint observed empty may hold a target again; it was set before the
+tuning runs, from this argument (100 ticks, 20 s, in the paper scenarios).
+
+*Sensor model.* The score profile of the footprint: a target at ground distance ``d``
+from the nadir is detected with probability ``w(d) = exp(-d^2 / (2 r^2))`` (the shape of
+the scores, ``sigma = r``; no false detections, so ``P(o=1 | F) = 0``). Cells are
+independent given the policy, so ``G`` is a sum over cells. With a preference
+``p~(o)`` over outcomes, the standard decomposition (Friston et al. 2015; Parr &
+Friston 2019) is
+
+.. math::
+
+    G_u = \sum_{c \in D_u} \Big(
+          - \underbrace{E_{q(o_c|\pi_u)}\, D_{KL}[q(\theta_c|o_c) \,\|\, q(\theta_c)]}
             _{\text{epistemic value } = I(\theta_c; o_c)}
-          - \underbrace{E_{q(o_c|\pi_k)} \ln \tilde p(o_c)}_{\text{pragmatic value}}
+          - \underbrace{E_{q(o_c|\pi_u)} \ln \tilde p(o_c)}_{\text{pragmatic value}}
           \Big).
 
 The expected KL divergence between posterior and prior beliefs is the mutual
@@ -37,49 +64,70 @@ information between state and outcome. With ``P(o=1) = p w``,
     H_b(x) = -x \ln x - (1-x) \ln(1-x),
 
 since ``H(o | F) = 0`` and ``H(o | T) = H_b(w)``. It is largest (``ln 2`` at
-``w = 1``) where the map is vacuous (``p = 1/2``) and falls where repeated negative
-evidence has driven ``m_f`` up, so it pulls the agent to unexplored land and to land
-whose evidence has faded by diffusion; it is the information-gain part of ``G``.
+``w = 1``) where the belief is vacuous (``p = 1/2``) and falls where repeated negative
+evidence has driven ``m_f`` up; through ``alpha_c`` it grows again with the time since
+the cell was seen, so it pulls the agent to unexplored land and to land it has not seen
+for long, and it makes a cell seen at the last tick worth little (but not nothing:
+``tau = 1``, ``alpha = exp(-1/T)``).
 
 The preference for seeing targets is ``ln p~(o=1) - ln p~(o=0) = c`` nats
 (``target_preference``). Its expectation needs the probability of a detection; using
 the pignistic ``p`` would make unexplored land (``p = 1/2``) as attractive as a
-confirmed target, so we take the evidence-backed lower probability, the belief
-``Bel(T) = m_t``: the pragmatic value is ``c * sum_c m_t,c w_c`` (up to a constant), the
-expected number of confirmed detections weighted by ``c``. The default ``c = 4`` nats
-makes a confirmed target cell worth about six vacuous cells (``ln 2`` each); it was set
-before the evaluation sweep, not tuned on it. Hence
+confirmed target, so we take the evidence-backed lower probability, the (discounted)
+belief ``Bel(T) = alpha m_t``: the pragmatic value is ``c * sum_c alpha_c m_t,c w_c``
+(up to a constant), the expected number of confirmed detections weighted by ``c``. The
+default ``c = 4`` nats makes a confirmed target cell worth about six vacuous cells
+(``ln 2`` each); it was set before the evaluation sweep, not tuned on it. Hence
 
 .. math::
 
-    G_k = -\sum_{c \in D_k} \big[H_b(p_c w_{kc}) - p_c H_b(w_{kc})\big]
-          - c \sum_{c \in D_k} m_{t,c}\, w_{kc},
+    G_u = -\sum_{c \in D_u} \big[H_b(p_c w_{uc}) - p_c H_b(w_{uc})\big]
+          - c \sum_{c \in D_u} \alpha_c m_{t,c}\, w_{uc},
 
-and the agent flies one step along ``argmin_k G_k``. Ties (e.g. a vacuous map) go to
-the heading closest to the current one.
+and the agent flies to ``x + argmin_u G_u``. Ties (e.g. a vacuous map, where one step
+cannot tell the policies apart) go to the longest step, then to the heading closest to
+the current one, so an agent with nothing to choose between keeps flying on. Hovering
+keeps the current heading. The step fractions (a halving ladder 1, 1/2, 1/4, and 0)
+were chosen before the tuning runs, not tuned: they let the agent slow down or stop
+(the vehicles brake to stop at their waypoints, so the waypoint distance also sets the
+speed) at a cost of ``3 K + 1`` policies instead of ``K``.
 
 Several agents share the map, so ``G`` is that of the team's joint policy. Outcomes of
 one cell seen by several agents are independent given the state, so a target there is
 detected with ``W = 1 - prod_a (1 - w_a)``. Agents choose in turn (agent order, each
-tick): agent ``k`` scores its headings by their *marginal* contribution to the team's
+tick): agent ``k`` scores its policies by their *marginal* contribution to the team's
 ``G``, the others being where they have just chosen to go (agents before ``k``) or
-where they are (agents after ``k``), with combined detection probability ``w_o``:
-epistemic ``I(p, 1 - (1 - w_o)(1 - w)) - I(p, w_o)`` and pragmatic
-``c m_t [(1 - (1 - w_o)(1 - w)) - w_o] = c m_t w (1 - w_o)``. Land and targets that a
-team-mate will see anyway are worth little, which spreads the team out. With one agent
-(``w_o = 0``) this is the single-agent ``G`` above.
+where they are (agents after ``k``, i.e. as if they hovered), with combined detection
+probability ``w_o``: epistemic ``I(p, 1 - (1 - w_o)(1 - w)) - I(p, w_o)`` and pragmatic
+``c alpha m_t [(1 - (1 - w_o)(1 - w)) - w_o] = c alpha m_t w (1 - w_o)``. Land and
+targets that a team-mate will see anyway are worth little, which spreads the team out.
+With one agent (``w_o = 0``) this is the single-agent ``G`` above.
 
-A policy whose straight step passes within ``params.min_separation_m``
-of another agent's current position is ruled out (``G = +inf``; an impossible outcome
-has infinite surprise), so agents do not fly through each other. Waypoint
-deconfliction alone keeps the *waypoints* apart, not the paths to them, and the swarm's
-vehicles collide in mid-air without this. When every heading is ruled out, the agent
-takes the one that keeps farthest from the others.
+The hover and short-step policies matter when the team already covers the land: the
+land an agent alone sees is worth its (small, ``tau = 1``) information gain, while the
+land it would move into is a team-mate's and worth nearly nothing at the margin, so
+holding a covering arrangement is then the policy of least ``G``; moving a full step
+would only open gaps.
 
-Numerics: the epistemic sum runs on a lattice of about a tenth of ``r`` (each sample
-standing for the cells around it, so both sums are in nats per cell); the pragmatic sum
-runs at full resolution but only over the few cells with ``m_t > 1e-4`` (the map is
-sparse in ``m_t``). Cost per agent and tick: ``O((K + n_agents) (r / lattice)^2 + K n_{m_t})``.
+A policy whose straight step passes within ``params.min_separation_m`` of another
+agent's current position is ruled out (``G = +inf``; an impossible outcome has infinite
+surprise), so agents do not fly through each other; for hovering, the step is the
+current position. Waypoint deconfliction alone keeps the *waypoints* apart, not the
+paths to them, and the swarm's vehicles collide in mid-air without this. When every
+policy is ruled out, the agent takes one that keeps farthest from the others.
+
+Numerics: the epistemic sum runs on a square lattice of about a tenth of ``r`` through
+each policy's nadir, cut to the footprint disc (each sample reads the map at its cell
+and stands for the cells around it, so both sums are in nats per cell). Every policy is
+thus scored on the same disc of samples: a lattice fixed on the map would count a
+varying number of samples inside each disc, a bias of the order of a per cent between
+policies, as large as the differences between hovering and moving over freshly seen
+land. The pragmatic sum runs at full resolution but only over the few cells with
+``m_t > 1e-4`` (the map is sparse in ``m_t``). The last-seen tick of every cell is kept
+by marking each tick's observed cells inside the agents' score windows. Team-mates
+farther than ``2 r`` plus a step cannot share a footprint and are left out. Cost per
+agent and tick: ``O(P (1 + n_near) (r / lattice)^2 + P n_{m_t})`` with ``P = 3 K + 1``
+policies by default and ``n_near`` the team-mates within reach.
 
 Pure numpy; no PyBullet.
 """
@@ -100,7 +148,7 @@ from planner.aif import (
     WaypointSource,
 )
 
-__all__ = ["EfePlanner", "binary_entropy", "information_gain"]
+__all__ = ["EfePlanner", "binary_entropy", "information_gain", "retention"]
 
 #: m_t below which a cell is left out of the pragmatic sum [-].
 _MT_FLOOR = 1e-4
@@ -129,8 +177,27 @@ def information_gain(p: np.ndarray, w: np.ndarray) -> np.ndarray:
     return binary_entropy(p * w) - p * binary_entropy(w)
 
 
+def retention(age_ticks: np.ndarray, memory_ticks: float) -> np.ndarray:
+    """``alpha = exp(-tau / T)``: probability that evidence ``tau`` ticks old still holds.
+
+    The survival probability of a cell's state under a constant hazard ``1 / T`` per
+    tick; the discount factor of the cell's masses in the predictive belief.
+
+    Parameters
+    ----------
+    age_ticks : ndarray
+        Ticks since the cell was last observed, ``tau >= 0`` [-].
+    memory_ticks : float
+        ``T`` [ticks]; ``inf`` keeps evidence for ever.
+    """
+    age = np.maximum(np.asarray(age_ticks, dtype=float), 0.0)
+    if math.isinf(memory_ticks):
+        return np.ones_like(age)
+    return np.exp(-age / float(memory_ticks))
+
+
 class EfePlanner(ActiveInferencePlanner):
-    """Expected-free-energy heading selection (see the module docstring).
+    """Expected-free-energy policy selection (see the module docstring).
 
     Parameters
     ----------
@@ -142,6 +209,18 @@ class EfePlanner(ActiveInferencePlanner):
         ``c``, the preference for a detection over none [nats].
     lattice_fraction : float
         Epistemic lattice spacing in sensor radii [-] (at least one cell).
+    step_fractions : sequence of float
+        Step lengths of the policies, as fractions of the waypoint step [-], each in
+        ``[0, 1]``; 0 is the hover policy (one policy), any other fraction gives ``K``
+        (one per heading). The first ``K`` policies are those of the first fraction.
+    memory_ticks : float or None
+        ``T``, the time constant of the state-transition model [ticks]; ``None`` uses
+        ``r / cell_m`` of the observing agent; ``inf`` turns forgetting off.
+
+    Attributes
+    ----------
+    last_seen : ndarray of int, shape (rows, cols)
+        Tick at which each cell was last observed (0: never).
     """
 
     def __init__(
@@ -155,6 +234,8 @@ class EfePlanner(ActiveInferencePlanner):
         n_headings: int = 16,
         target_preference: float = 4.0,
         lattice_fraction: float = 0.1,
+        step_fractions: Sequence[float] = (1.0, 0.5, 0.25, 0.0),
+        memory_ticks: float | None = None,
     ) -> None:
         super().__init__(grid, n_agents, params, preprogrammed=preprogrammed, rng=rng)
         if int(n_headings) != n_headings or n_headings < 2:
@@ -163,36 +244,101 @@ class EfePlanner(ActiveInferencePlanner):
             raise ValueError(f"target_preference: must be >= 0, got {target_preference!r}")
         if not lattice_fraction > 0:
             raise ValueError(f"lattice_fraction: must be > 0, got {lattice_fraction!r}")
+        fractions = [float(f) for f in step_fractions]
+        if not fractions or not all(0.0 <= f <= 1.0 for f in fractions):
+            raise ValueError(
+                f"step_fractions: must be a non-empty list of values in [0, 1], "
+                f"got {step_fractions!r}"
+            )
+        if len(set(fractions)) != len(fractions):
+            raise ValueError(f"step_fractions: must be distinct, got {step_fractions!r}")
+        if memory_ticks is not None and not memory_ticks > 0:
+            raise ValueError(f"memory_ticks: must be > 0 or None, got {memory_ticks!r}")
         self.target_preference = float(target_preference)
         self.lattice_fraction = float(lattice_fraction)
+        self.step_fractions = tuple(fractions)
+        self.memory_ticks = None if memory_ticks is None else float(memory_ticks)
         angles = 2.0 * math.pi * np.arange(int(n_headings)) / int(n_headings)
         self.headings = np.column_stack([np.cos(angles), np.sin(angles)])
+        units, scale = [], []
+        for f in self.step_fractions:
+            if f == 0.0:
+                units.append(np.zeros((1, 2)))
+                scale.append(np.zeros(1))
+            else:
+                units.append(self.headings)
+                scale.append(np.full(len(self.headings), f))
+        #: unit direction (zero for hover) and step fraction of every policy
+        self._directions = np.concatenate(units)
+        self._fractions = np.concatenate(scale)
+        self.last_seen = np.zeros(grid.shape, dtype=np.int64)
+        self._lattice: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
         self._positions = np.full((self.n_agents, 2), np.nan)
         self._next_nadir = np.full((self.n_agents, 2), np.nan)
 
+    def policies(self, step_m: float) -> np.ndarray:
+        """Waypoint displacement of every policy [m], shape (P, 2)."""
+        return self._directions * (self._fractions * step_m)[:, None]
+
+    def memory_for(self, radius_m: float) -> float:
+        """``T`` for an agent of sensor radius ``radius_m`` [ticks]."""
+        if self.memory_ticks is not None:
+            return self.memory_ticks
+        return max(1.0, radius_m / self.grid.cell_m)
+
     def tick(self, observations: Sequence[AgentObservation]) -> TickResult:
-        """As the base class; also notes every agent's position for the separation rule."""
+        """As the base class; also notes every agent's position and the cells observed."""
         if len(observations) == self.n_agents:
+            now = self.tick_count + 1  # the tick these observations belong to
             for k, obs in enumerate(observations):
                 self._positions[k] = np.asarray(obs.position_xy, dtype=float)[:2]
                 blind = not obs.scores.radius_m > 0
                 self._next_nadir[k] = np.nan if blind else self._positions[k]
+                w = obs.scores.window
+                if not w.is_empty and w.i0 >= 0 and w.j0 >= 0:
+                    seen = self.last_seen[w.slices]
+                    if seen.shape == obs.scores.observed.shape:
+                        seen[obs.scores.observed] = now
         return super().tick(observations)
 
     def clearance(self, agent: int, position_xy: np.ndarray, step_m: float) -> np.ndarray:
-        """Per heading, the least distance from its step to another agent [m], shape (K,).
+        """Per policy, the least distance from its step to another agent [m], shape (P,).
 
         ``+inf`` when the agent is alone (or the others' positions are unknown).
         """
         others = np.delete(self._positions, agent, axis=0)
         others = others[np.all(np.isfinite(others), axis=1)]
         if others.size == 0:
-            return np.full(len(self.headings), np.inf)
+            return np.full(len(self._directions), np.inf)
         rel = others - position_xy  # (m, 2)
-        along = np.clip(rel @ self.headings.T, 0.0, step_m)  # (m, K) projection on step
-        closest = along[..., None] * self.headings[None, :, :]  # (m, K, 2)
+        lengths = self._fractions * step_m
+        along = np.clip(rel @ self._directions.T, 0.0, lengths)  # (m, P) projection on step
+        closest = along[..., None] * self._directions[None, :, :]  # (m, P, 2)
         dist = np.linalg.norm(rel[:, None, :] - closest, axis=-1)
         return dist.min(axis=0)
+
+    def _footprint_lattice(
+        self, radius_m: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Offsets ``(dx, dy)`` [m] of the epistemic samples of a footprint, their ``w``
+        and the cells each stands for.
+
+        A square lattice of spacing ``lattice_fraction * r`` (at least one cell) through
+        the nadir, cut to the disc; each sample stands for ``spacing^2`` of map area.
+        """
+        cached = self._lattice.get(radius_m)
+        if cached is None:
+            spacing = max(1, int(self.lattice_fraction * radius_m / self.grid.cell_m))
+            spacing_m = spacing * self.grid.cell_m
+            n = int(radius_m // spacing_m)
+            k = np.arange(-n, n + 1) * spacing_m
+            dx, dy = np.meshgrid(k, k)
+            inside = dx * dx + dy * dy <= radius_m * radius_m
+            dx, dy = dx[inside], dy[inside]
+            w = np.exp(-(dx * dx + dy * dy) / (2.0 * radius_m * radius_m))
+            cached = (dx, dy, w, float(spacing * spacing))
+            self._lattice[radius_m] = cached
+        return cached
 
     def expected_free_energy(
         self,
@@ -201,7 +347,7 @@ class EfePlanner(ActiveInferencePlanner):
         step_m: float,
         others_xy: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``G`` of every candidate heading, with its two parts.
+        """``G`` of every candidate policy, with its two parts.
 
         Parameters
         ----------
@@ -217,57 +363,67 @@ class EfePlanner(ActiveInferencePlanner):
 
         Returns
         -------
-        G : ndarray, shape (K,)
-            Expected free energy of each heading [nats].
-        epistemic : ndarray, shape (K,)
+        G : ndarray, shape (P,)
+            Expected free energy of each policy (order of :meth:`policies`) [nats].
+        epistemic : ndarray, shape (P,)
             Expected information gain over the predicted footprint [nats].
-        pragmatic : ndarray, shape (K,)
-            ``c * sum m_t w`` [nats].
+        pragmatic : ndarray, shape (P,)
+            ``c * sum alpha m_t w`` [nats].
         """
         grid = self.grid
-        nadirs = grid.clip_xy(position_xy + step_m * self.headings)
-        win = grid.window(position_xy, step_m + radius_m)
-        k = len(self.headings)
-        epistemic = np.zeros(k)
-        pragmatic = np.zeros(k)
+        nadirs = grid.clip_xy(position_xy + self.policies(step_m))
+        reach = float(self._fractions.max()) * step_m
+        win = grid.window(position_xy, reach + radius_m)
+        n_pol = len(self._directions)
+        epistemic = np.zeros(n_pol)
+        pragmatic = np.zeros(n_pol)
         if win.is_empty:
             return -(epistemic + pragmatic), epistemic, pragmatic
+        memory = self.memory_for(radius_m)
+        now = self.tick_count + 1  # the tick of the policy's observation
         inv = 1.0 / (2.0 * radius_m * radius_m)
         r2 = radius_m * radius_m
-        stride = max(1, int(self.lattice_fraction * radius_m / grid.cell_m))
-        rows = np.arange(win.i0, win.i1, stride)
-        cols = np.arange(win.j0, win.j1, stride)
-        sub = np.ix_(rows, cols)
-        p = (0.5 * (1.0 + self.m_t[sub] - self.m_f[sub])).ravel()
-        xs = np.broadcast_to((cols + 0.5) * grid.cell_m, (len(rows), len(cols))).ravel()
-        ys = np.broadcast_to(((rows + 0.5) * grid.cell_m)[:, None], (len(rows), len(cols)))
-        ys = ys.ravel()
-        d2 = (xs[None, :] - nadirs[:, 0:1]) ** 2 + (ys[None, :] - nadirs[:, 1:2]) ** 2
-        w = np.where(d2 <= r2, np.exp(-d2 * inv), 0.0)
+        # the footprint sampled on a lattice centred on each nadir, so that every policy
+        # sees the same disc (no lattice bias between policies)
+        ox, oy, w, per_sample = self._footprint_lattice(radius_m)
+        cell = grid.cell_m
+        px = nadirs[:, 0:1] + ox[None, :]  # (P, N)
+        py = nadirs[:, 1:2] + oy[None, :]
+        jj = np.floor(px / cell).astype(np.int64)
+        ii = np.floor(py / cell).astype(np.int64)
+        pol, smp = np.nonzero((ii >= 0) & (ii < grid.rows) & (jj >= 0) & (jj < grid.cols))
+        ii, jj = ii[pol, smp], jj[pol, smp]
+        alpha = retention(now - self.last_seen[ii, jj], memory)
+        p = 0.5 * (1.0 + alpha * (self.m_t[ii, jj] - self.m_f[ii, jj]))
+        w = w[smp]
         others = (
             np.zeros((0, 2)) if others_xy is None else np.asarray(others_xy, float).reshape(-1, 2)
         )
+        # team-mates whose footprints can overlap this agent's
+        near = np.hypot(*(others - position_xy).T) < 2.0 * radius_m + reach
+        others = others[near]
 
         def team_miss(x: np.ndarray, y: np.ndarray) -> np.ndarray:
             """``prod (1 - w_o)`` of the team-mates at points ``(x, y)``."""
             miss = np.ones(x.shape)
-            for ox, oy in others:
-                o2 = (x - ox) ** 2 + (y - oy) ** 2
+            for ox_, oy_ in others:
+                o2 = (x - ox_) ** 2 + (y - oy_) ** 2
                 miss *= 1.0 - np.where(o2 <= r2, np.exp(-o2 * inv), 0.0)
             return miss
 
         if len(others):
-            miss = team_miss(xs, ys)[None, :]
-            joint = 1.0 - miss * (1.0 - w)
-            gain = information_gain(p[None, :], joint) - information_gain(p, 1.0 - miss)
+            miss = team_miss(px[pol, smp], py[pol, smp])
+            gain = information_gain(p, 1.0 - miss * (1.0 - w)) - information_gain(p, 1.0 - miss)
         else:
-            gain = information_gain(p[None, :], w)
-        epistemic = gain.sum(axis=1) * float(stride * stride)
+            gain = information_gain(p, w)
+        epistemic = np.bincount(pol, weights=gain, minlength=n_pol) * per_sample
         if self.target_preference > 0:
             block = self.m_t[win.slices]
             ii, jj = np.nonzero(block > _MT_FLOOR)
             if ii.size:
-                mt = block[ii, jj]
+                mt = block[ii, jj] * retention(
+                    now - self.last_seen[win.i0 + ii, win.j0 + jj], memory
+                )
                 cx = (win.j0 + jj + 0.5) * grid.cell_m
                 cy = (win.i0 + ii + 0.5) * grid.cell_m
                 e2 = (cx[None, :] - nadirs[:, 0:1]) ** 2 + (cy[None, :] - nadirs[:, 1:2]) ** 2
@@ -285,7 +441,7 @@ class EfePlanner(ActiveInferencePlanner):
         argmin_xy: np.ndarray,
         argmin_f: float,
     ) -> tuple[np.ndarray, WaypointSource]:
-        """One step along the heading of least expected free energy."""
+        """The waypoint of the policy of least expected free energy."""
         step = self.step_for(observation.scores)
         if not observation.scores.radius_m > 0:  # a blind sensor: nothing to expect
             return position_xy.copy(), WaypointSource.HOLD
@@ -300,15 +456,14 @@ class EfePlanner(ActiveInferencePlanner):
             else:  # boxed in: keep farthest from the others
                 g = np.where(clear >= clear.max() - 1e-9, g, np.inf)
         heading = self.heading_of(agent)
-        # ties (to 1e-9 relative) go to the heading closest to the current one
+        # ties (to 1e-9 relative) go to the longest step, then to the heading closest to
+        # the current one
         scale = max(1.0, float(np.max(np.abs(g[np.isfinite(g)]))))
-        best = g <= g.min() + 1e-9 * scale
-        if heading is not None:
-            align = self.headings @ heading
-            k = int(np.argmax(np.where(best, align, -np.inf)))
-        else:
-            k = int(np.argmax(best))
-        self.set_heading(agent, self.headings[k].copy())
-        waypoint = position_xy + step * self.headings[k]
+        best = np.flatnonzero(g <= g.min() + 1e-9 * scale)
+        align = self._directions[best] @ heading if heading is not None else np.zeros(best.size)
+        k = int(best[np.lexsort((-align, -self._fractions[best]))[0]])
+        if self._fractions[k] > 0:
+            self.set_heading(agent, self._directions[k].copy())
+        waypoint = position_xy + self._fractions[k] * step * self._directions[k]
         self._next_nadir[agent] = self.grid.clip_xy(waypoint)
         return waypoint, WaypointSource.FREE_ENERGY
