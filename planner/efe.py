@@ -148,7 +148,7 @@ from planner.aif import (
     WaypointSource,
 )
 
-__all__ = ["EfePlanner", "binary_entropy", "information_gain", "retention"]
+__all__ = ["EfePlanner", "binary_entropy", "check_efe_options", "information_gain", "retention"]
 
 #: m_t below which a cell is left out of the pragmatic sum [-].
 _MT_FLOOR = 1e-4
@@ -196,6 +196,39 @@ def retention(age_ticks: np.ndarray, memory_ticks: float) -> np.ndarray:
     return np.exp(-age / float(memory_ticks))
 
 
+def check_efe_options(
+    *,
+    n_headings: int = 16,
+    target_preference: float = 4.0,
+    lattice_fraction: float = 0.1,
+    step_fractions: Sequence[float] = (1.0, 0.5, 0.25, 0.0),
+    memory_ticks: float | None = None,
+) -> list[float]:
+    """Validate the options of :class:`EfePlanner`; return the step fractions as floats.
+
+    Raises
+    ------
+    ValueError
+        Naming the first bad option (``"n_headings: must be ..."``).
+    """
+    if isinstance(n_headings, bool) or int(n_headings) != n_headings or n_headings < 2:
+        raise ValueError(f"n_headings: must be an integer >= 2, got {n_headings!r}")
+    if not target_preference >= 0:
+        raise ValueError(f"target_preference: must be >= 0, got {target_preference!r}")
+    if not lattice_fraction > 0:
+        raise ValueError(f"lattice_fraction: must be > 0, got {lattice_fraction!r}")
+    fractions = [float(f) for f in step_fractions]
+    if not fractions or not all(0.0 <= f <= 1.0 for f in fractions):
+        raise ValueError(
+            f"step_fractions: must be a non-empty list of values in [0, 1], got {step_fractions!r}"
+        )
+    if len(set(fractions)) != len(fractions):
+        raise ValueError(f"step_fractions: must be distinct, got {step_fractions!r}")
+    if memory_ticks is not None and not memory_ticks > 0:
+        raise ValueError(f"memory_ticks: must be > 0 or None, got {memory_ticks!r}")
+    return fractions
+
+
 class EfePlanner(ActiveInferencePlanner):
     """Expected-free-energy policy selection (see the module docstring).
 
@@ -238,22 +271,13 @@ class EfePlanner(ActiveInferencePlanner):
         memory_ticks: float | None = None,
     ) -> None:
         super().__init__(grid, n_agents, params, preprogrammed=preprogrammed, rng=rng)
-        if int(n_headings) != n_headings or n_headings < 2:
-            raise ValueError(f"n_headings: must be an integer >= 2, got {n_headings!r}")
-        if not target_preference >= 0:
-            raise ValueError(f"target_preference: must be >= 0, got {target_preference!r}")
-        if not lattice_fraction > 0:
-            raise ValueError(f"lattice_fraction: must be > 0, got {lattice_fraction!r}")
-        fractions = [float(f) for f in step_fractions]
-        if not fractions or not all(0.0 <= f <= 1.0 for f in fractions):
-            raise ValueError(
-                f"step_fractions: must be a non-empty list of values in [0, 1], "
-                f"got {step_fractions!r}"
-            )
-        if len(set(fractions)) != len(fractions):
-            raise ValueError(f"step_fractions: must be distinct, got {step_fractions!r}")
-        if memory_ticks is not None and not memory_ticks > 0:
-            raise ValueError(f"memory_ticks: must be > 0 or None, got {memory_ticks!r}")
+        fractions = check_efe_options(
+            n_headings=n_headings,
+            target_preference=target_preference,
+            lattice_fraction=lattice_fraction,
+            step_fractions=step_fractions,
+            memory_ticks=memory_ticks,
+        )
         self.target_preference = float(target_preference)
         self.lattice_fraction = float(lattice_fraction)
         self.step_fractions = tuple(fractions)

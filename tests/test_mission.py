@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -188,3 +189,23 @@ def test_rejected_scenario_leaves_the_folder_reusable(tmp_path: Path) -> None:
         main(["run", "quick", "--out", str(out), "--quiet", "--duration", "1", "--no-figures"])
         == 0
     )
+
+
+def test_efe_options_of_the_scenario_reach_the_planner(monkeypatch: pytest.MonkeyPatch) -> None:
+    import uavsim.mission as mission
+    from uavsim.scenario import with_settings
+
+    built = []
+    real = mission.make_planner
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        planner = real(*args, **kwargs)
+        built.append(planner)
+        return planner
+
+    monkeypatch.setattr(mission, "make_planner", spy)
+    settings = {"planner.name": "efe", "planner.efe.memory_s": 3.0, "timing.duration_s": 1.0}
+    scenario = with_settings(load_scenario("quick"), settings)
+    mission.run_mission(scenario, None, figures=False)
+    (planner,) = built
+    assert planner.memory_ticks == pytest.approx(3.0 * scenario.timing.planner_hz)

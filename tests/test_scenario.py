@@ -290,3 +290,74 @@ def test_too_many_assumed_targets_names_the_key() -> None:
     ).read_text()
     with pytest.raises(ScenarioError, match=r"planner\.assumed_targets"):
         parse_scenario(base.replace("assumed_targets = 3", "assumed_targets = 2400"))
+
+
+EFE_TABLE = """
+[planner]
+name = "efe"
+
+[planner.efe]
+n_headings = 8
+target_preference = 2.5
+step_fractions = [1.0, 0.0]
+memory_s = 10.0
+"""
+
+
+def test_efe_options_are_read_written_back_and_reach_the_planner() -> None:
+    import math
+
+    import numpy as np
+
+    from planner.efe import EfePlanner
+    from planner.registry import make_planner
+
+    scenario = parse_scenario(MINIMAL + EFE_TABLE)
+    efe = scenario.planner.efe
+    assert (efe.n_headings, efe.target_preference, efe.step_fractions) == (8, 2.5, (1.0, 0.0))
+    options = scenario.planner.planner_options(scenario.timing.planner_hz)
+    assert options == {
+        "n_headings": 8,
+        "target_preference": 2.5,
+        "step_fractions": (1.0, 0.0),
+        "memory_ticks": 50.0,  # 10 s at 5 ticks per second
+    }
+    again = parse_scenario(scenario_to_toml(scenario))
+    assert again.planner == scenario.planner
+    planner = make_planner("efe", scenario.grid, 1, rng=np.random.default_rng(0), **options)
+    assert isinstance(planner, EfePlanner)
+    assert planner.memory_ticks == 50.0 and planner.target_preference == 2.5
+    assert planner.policies(4.0).shape == (9, 2)  # 8 headings at full step, and hovering
+    forever = "[planner]\nname = 'efe'\n[planner.efe]\nforgetting = false\n"
+    never = parse_scenario(MINIMAL + forever)
+    assert never.planner.planner_options(5.0) == {"memory_ticks": math.inf}
+    # other planners ignore the table; without it efe keeps its own defaults
+    other = parse_scenario(MINIMAL + EFE_TABLE.replace('"efe"', '"greedy"', 1))
+    assert other.planner.planner_options(5.0) == {}
+    assert parse_scenario(MINIMAL).planner.planner_options(5.0) == {}
+
+
+def test_efe_options_can_be_set_by_key_path() -> None:
+    from uavsim.scenario import with_settings
+
+    scenario = with_settings(parse_scenario(MINIMAL), {"planner.efe.memory_s": 8.0})
+    assert scenario.planner.efe.memory_s == 8.0
+
+
+@pytest.mark.parametrize(
+    ("line", "key"),
+    [
+        ("n_headings = 1", "planner.efe.n_headings"),
+        ("target_preference = -1.0", "planner.efe.target_preference"),
+        ("step_fractions = [1.0, 1.0]", "planner.efe.step_fractions"),
+        ("step_fractions = [1.5]", "planner.efe.step_fractions"),
+        ("step_fractions = []", "planner.efe.step_fractions"),
+        ("step_fractions = [-0.5]", "planner.efe.step_fractions[0]"),
+        ("memory_s = 0.0", "planner.efe.memory_s"),
+        ("forgetting = false\nmemory_s = 5.0", "planner.efe.memory_s"),
+        ("headings = 4", "planner.efe.headings"),
+    ],
+)
+def test_bad_efe_options_are_named(line: str, key: str) -> None:
+    message = _error(MINIMAL + "[planner]\nname = 'efe'\n[planner.efe]\n" + line + "\n")
+    assert message.startswith(key + ":"), message

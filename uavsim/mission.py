@@ -201,6 +201,7 @@ def run_mission(
             _planner_params(scenario, threads),
             preprogrammed=[list(a.waypoints) for a in agents],
             rng=planner_rng,
+            **scenario.planner.planner_options(timing.planner_hz),
         )
     except ValueError as exc:
         raise ConfigError(str(exc)) from None

@@ -30,6 +30,9 @@ optional; see ``uavsim/scenarios/paper.toml`` for a commented example)::
                likelihood ("pignistic" | "literal"), step_m, assumed_targets,
                min_separation_m, tick_policy ("every_tick" | "on_arrival"),
                arrival_radius_m
+    [planner.efe]  options of the efe planner (ignored by the others): n_headings,
+               target_preference, lattice_fraction, step_fractions, memory_s,
+               forgetting
     [metrics]  stale_threshold_s, warmup_s, hold_radius_m, hold_belief, sample_hz
                (the fields of uavsim.metrics.MetricsParams)
     [wind]     enabled, mean_xy, gust_intensity_m_s
@@ -56,6 +59,7 @@ from models.grid import Grid
 from models.sensor import SensorParams, footprint_radius
 from models.targets import DEFAULT_TARGET_SIZE_M, TargetSpec
 from models.wind import WindModel, dryden_low_altitude
+from planner.efe import check_efe_options
 from planner.registry import PLANNERS
 from uavsim.control.config import controller_options
 from uavsim.errors import ScenarioError
@@ -255,6 +259,50 @@ class SensorSpec:
 
 
 @dataclass(frozen=True)
+class EfeSpec:
+    """Options of the ``efe`` planner (:class:`planner.efe.EfePlanner`); other planners
+    ignore them. ``None`` leaves the planner's own default.
+
+    Attributes
+    ----------
+    n_headings : int or None
+        Candidate headings ``K`` [-] (planner default 16).
+    target_preference : float or None
+        Preference for a detection over none [nats] (default 4).
+    lattice_fraction : float or None
+        Epistemic lattice spacing in sensor radii [-] (default 0.1).
+    step_fractions : tuple of float or None
+        Step lengths of the policies as fractions of the waypoint step [-], 0 for
+        hovering (default 1, 0.5, 0.25, 0).
+    memory_s : float or None
+        Time constant ``T`` of the forgetting model [s]; ``None``: the sensor radius in
+        cells, in ticks (20 s in the built-in scenarios).
+    forgetting : bool
+        False keeps evidence for ever (``T`` infinite; ``memory_s`` must be unset).
+    """
+
+    n_headings: int | None = None
+    target_preference: float | None = None
+    lattice_fraction: float | None = None
+    step_fractions: tuple[float, ...] | None = None
+    memory_s: float | None = None
+    forgetting: bool = True
+
+    def planner_options(self, planner_hz: float) -> dict[str, Any]:
+        """Keyword options of :class:`planner.efe.EfePlanner` for a planner rate [Hz]."""
+        options: dict[str, Any] = {
+            name: getattr(self, name)
+            for name in ("n_headings", "target_preference", "lattice_fraction", "step_fractions")
+            if getattr(self, name) is not None
+        }
+        if not self.forgetting:
+            options["memory_ticks"] = math.inf
+        elif self.memory_s is not None:
+            options["memory_ticks"] = self.memory_s * planner_hz
+        return options
+
+
+@dataclass(frozen=True)
 class PlannerSpec:
     """Options of the active-inference planner.
 
@@ -283,6 +331,8 @@ class PlannerSpec:
     arrival_radius_m : float
         Horizontal distance at which a waypoint counts as reached [m] (pre-programmed
         waypoints, and the ``on_arrival`` policy).
+    efe : EfeSpec
+        Options of the ``efe`` planner (the ``[planner.efe]`` table).
     """
 
     name: str = "aif"
@@ -292,6 +342,14 @@ class PlannerSpec:
     min_separation_m: float = 10.0
     tick_policy: str = "every_tick"
     arrival_radius_m: float = 5.0
+    efe: EfeSpec = EfeSpec()
+
+    def planner_options(self, planner_hz: float) -> dict[str, Any]:
+        """Keyword options of the planner class for a planner rate [Hz].
+
+        Only ``efe`` has options (``[planner.efe]``); the others get none.
+        """
+        return self.efe.planner_options(planner_hz) if self.name == "efe" else {}
 
 
 @dataclass(frozen=True)
@@ -760,6 +818,7 @@ def _read_planner(top: _Checker) -> PlannerSpec:
     separation = c.number("min_separation_m", d.min_separation_m, ge=0)
     policy = c.string("tick_policy", d.tick_policy, choices=TICK_POLICIES)
     arrival = c.number("arrival_radius_m", d.arrival_radius_m, gt=0)
+    efe = _read_efe(c.table("efe"))
     c.finish()
     return PlannerSpec(
         name=name,
@@ -769,7 +828,43 @@ def _read_planner(top: _Checker) -> PlannerSpec:
         min_separation_m=separation,
         tick_policy=policy,
         arrival_radius_m=arrival,
+        efe=efe,
     )
+
+
+def _read_efe(c: _Checker) -> EfeSpec:
+    headings = c.integer("n_headings", None, ge=2)
+    preference = c.optional_number("target_preference")
+    lattice = c.optional_number("lattice_fraction", gt=0)
+    fractions: tuple[float, ...] | None = None
+    if c.has("step_fractions"):
+        raw = c.raw("step_fractions")
+        key = c.key("step_fractions")
+        if not isinstance(raw, list) or not raw:
+            c.fail(key, f"must be a non-empty array of numbers, got {_describe(raw)}")
+        fractions = tuple(_as_number(c, f"{key}[{k}]", v, ge=0) for k, v in enumerate(raw))
+    else:
+        c.used.add("step_fractions")
+    memory = c.optional_number("memory_s", gt=0)
+    forgetting = c.boolean("forgetting", True)
+    if not forgetting and memory is not None:
+        c.fail(c.key("memory_s"), "has no effect with forgetting = false; remove one of them")
+    c.finish()
+    spec = EfeSpec(
+        n_headings=headings,
+        target_preference=preference,
+        lattice_fraction=lattice,
+        step_fractions=fractions,
+        memory_s=memory,
+        forgetting=forgetting,
+    )
+    try:
+        check_efe_options(**spec.planner_options(planner_hz=1.0))
+    except ValueError as exc:
+        # the planner names the option first ("step_fractions: must be ...")
+        option, _, message = str(exc).partition(": ")
+        c.fail(c.key(option), message)
+    return spec
 
 
 def _read_wind(top: _Checker) -> WindSpec:
@@ -1087,8 +1182,17 @@ def scenario_to_toml(scenario: Scenario) -> str:
     for table in _TABLE_ORDER:
         lines.append("")
         lines.append(f"[{table}]")
+        subtables = {k: v for k, v in doc[table].items() if isinstance(v, dict)}
         for key, value in doc[table].items():
-            lines.append(f"{key} = {_toml_value(value)}")
+            if key not in subtables:
+                lines.append(f"{key} = {_toml_value(value)}")
+        for sub, values in subtables.items():
+            if not values:
+                continue
+            lines.append("")
+            lines.append(f"[{table}.{sub}]")
+            for key, value in values.items():
+                lines.append(f"{key} = {_toml_value(value)}")
     for name, entry in doc.get("controller", {}).items():
         for kind, values in entry.items():
             lines.append("")
