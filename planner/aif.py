@@ -313,6 +313,7 @@ class ActiveInferencePlanner:
         self._keep = np.ones(shape)
         self._s_f = np.zeros(shape)
         self._scratch = Scratch(grid.cols)
+        self._lone_cell = grid.rows * grid.cols == 1
         self._pool: ThreadPoolExecutor | None = None
         if self.params.threads > 1:
             self._pool = ThreadPoolExecutor(max_workers=self.params.threads)
@@ -501,10 +502,10 @@ class ActiveInferencePlanner:
         ]
         if self._pool is None or len(parts) == 1:
             for a in args:
-                fuse_infer_negative(*a, self._scratch)
+                fuse_infer_negative(*a, self._scratch, lone_cell=self._lone_cell)
         else:
             jobs = [
-                self._pool.submit(fuse_infer_negative, *a, scratch)
+                self._pool.submit(fuse_infer_negative, *a, scratch, self._lone_cell)
                 for a, scratch in zip(args, self._scratches, strict=False)
             ]
             for job in jobs:

@@ -22,7 +22,9 @@ We model it as a Markov chain with a constant hazard: at every tick, with probab
 it says nothing any more. Evidence gathered at the tick ``l_c`` the cell was last
 observed therefore still holds at the tick ``n + 1`` of the policy's observation with
 probability ``alpha_c = exp(-tau_c / T)``, ``tau_c = n + 1 - l_c`` (``l_c = 0`` for a
-cell never observed, whose masses are vacuous anyway). In belief-function terms this
+cell never observed: its only evidence is ``m_t`` diffused in from detections nearby,
+which no look of its own confirmed, so it is discounted by the whole mission time). In
+belief-function terms this
 is Shafer's discounting with reliability ``alpha_c``: the predictive masses are
 ``alpha_c m_t`` and ``alpha_c m_f``, the rest uncommitted, so the belief relaxes toward
 the vacuous one with the time since the cell was seen. The predictive probability of a

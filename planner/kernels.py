@@ -207,6 +207,7 @@ def fuse_infer_negative(
     p_obs_out: np.ndarray,
     f_out: np.ndarray,
     scratch: Scratch,
+    lone_cell: bool = False,
 ) -> None:
     """Negative fusion, pignistic transform, Bayes and free energy, in place.
 
@@ -221,7 +222,10 @@ def fuse_infer_negative(
 
     The equations are rearranged to need few passes: with ``den = 1 - m_t s_f`` and
     ``r = (1 - s_f) / den``, eq. (16)-(17) read ``m_t' = m_t r`` and
-    ``1 - m_f' = (1 - m_f) r``, so the pignistic ``q = (m_t' + (1 - m_f')) / 2``.
+    ``m_f' = m_f r + (1 - r)``; ``r = 1`` exactly where ``s_f = 0``, so those cells keep
+    their masses bit for bit. ``r <= 1`` because ``m_t <= 1``; only a ``lone_cell`` (a
+    1 x 1 grid, where diffusion leaves ``m_t`` unchanged and it can reach 1) needs ``r``
+    clamped against rounding, which everywhere else keeps ``m_t <= 3/4`` after diffusion.
     """
     rows, cols = m_t.shape
     step = block_rows(cols)
@@ -241,20 +245,23 @@ def fuse_infer_negative(
         np.multiply(mt, s, out=t1)
         np.subtract(1.0, t1, out=t1)
         np.divide(kp, t1, out=ratio)
+        if lone_cell:
+            np.minimum(ratio, 1.0, out=ratio)
         mt *= ratio
-        np.subtract(1.0, mf, out=cf)
-        cf *= ratio
-        np.subtract(1.0, cf, out=mf)
+        np.subtract(1.0, ratio, out=cf)
+        mf *= ratio
+        mf += cf
         # eq. (25), clipped (one pass, as cheap as testing whether it is needed)
-        np.add(mt, cf, out=q)
+        np.subtract(mt, mf, out=q)
+        q += 1.0
         q *= 0.5
         np.clip(q, PROB_CLIP, _HI, out=q)
         np.subtract(1.0, q, out=omq)
         # eq. (20)-(23)
         if pignistic_likelihood:
             # L = (1 - s_f) / 2, so p(phi) = L p + (1 - L)(1 - p) = 1/2 + s_f (1/2 - p);
-            # it lies in [min(L, 1-L), max(L, 1-L)], inside the clipping range as
-            # s_f < 1 (the sensor's peak scores are below 1).
+            # it lies in [min(L, 1-L), max(L, 1-L)], inside the clipping range while
+            # s_f <= 1 - 2e-12 (the sensor's peak scores are below 1).
             np.subtract(0.5, pr, out=t1)
             t1 *= s
             np.add(t1, 0.5, out=p_obs)
@@ -263,9 +270,11 @@ def fuse_infer_negative(
             np.divide(t2, p_obs, out=pr)
             oc = p_obs
         else:
-            # L = s_t = 0: p(phi) = 1 - p and the posterior is 0 on observed cells.
+            # L = s_t = 0: p(phi) = 1 - p and the posterior is 0 on observed cells,
+            # but for a prior of exactly 1, where p(phi) = 0 and Bayes keeps the prior
+            # (as planner.bayes_update does).
             np.subtract(1.0, pr, out=p_obs)
-            np.copyto(pr, 0.0, where=observed[b])
+            np.copyto(pr, 0.0, where=observed[b] & (p_obs > 0.0))
             oc = np.clip(p_obs, PROB_CLIP, _HI, out=cf)
         # eq. (27), clipped, as sum_theta q ln(q / (post p(phi)))
         pc = np.clip(pr, PROB_CLIP, _HI, out=ratio)

@@ -268,3 +268,75 @@ def test_worker_threads_give_identical_maps() -> None:
     two.close()
     with pytest.raises(ValueError, match=r"^threads"):
         PlannerParams(threads=0)
+
+
+def _kernel(
+    m_t: np.ndarray,
+    m_f: np.ndarray,
+    prior: np.ndarray,
+    s_f: np.ndarray,
+    observed: np.ndarray,
+    pignistic: bool = True,
+    lone_cell: bool = False,
+    keep: np.ndarray | None = None,
+) -> tuple[np.ndarray, ...]:
+    """The block kernel on copies: fused m_t, m_f, posterior, p(phi), F."""
+    from planner.kernels import Scratch, fuse_infer_negative
+
+    m_t, m_f, prior = m_t.copy(), m_f.copy(), prior.copy()
+    p_obs, f_val = np.zeros(m_t.shape), np.zeros(m_t.shape)
+    keep = 1.0 - s_f if keep is None else keep
+    fuse_infer_negative(
+        m_t, m_f, prior, s_f, keep, observed, pignistic, p_obs, f_val,
+        Scratch(m_t.shape[1]), lone_cell=lone_cell,
+    )  # fmt: skip
+    return m_t, m_f, prior, p_obs, f_val
+
+
+def test_kernel_leaves_unobserved_cells_bit_for_bit() -> None:
+    """An occluded cell in a footprint (s_f = 0) keeps even a tiny m_f exactly.
+
+    Rounding it to 0 would be amplified: the geometric-mean diffusion then zeroes the
+    cell's neighbours at the next tick.
+    """
+    m_t = np.full((5, 5), 0.1)
+    m_f = np.full((5, 5), 0.5)
+    m_f[2, 2] = 7.4e-18
+    observed = np.ones((5, 5), dtype=bool)
+    observed[2, 2] = False
+    s_f = np.where(observed, 0.25, 0.0)
+    out_t, out_f, *_ = _kernel(m_t, m_f, np.full((5, 5), 0.01), s_f, observed)
+    assert out_f[2, 2] == m_f[2, 2] and out_t[2, 2] == m_t[2, 2]
+    ref_t, ref_f = planner.fuse_negative(m_t, m_f, s_f)
+    np.testing.assert_allclose(out_f, ref_f, rtol=1e-14, atol=0)
+    _, diffused = planner.diffuse(out_t, out_f)
+    np.testing.assert_allclose(diffused, planner.diffuse(ref_t, ref_f)[1], rtol=1e-12)
+    assert np.all(diffused[1:4, 1:4] > 0.0)
+
+
+def test_kernel_literal_likelihood_keeps_a_certain_prior() -> None:
+    """p(phi) = 1 - p = 0 for a prior of 1: Bayes keeps the prior, as bayes_update does."""
+    prior = np.array([[1.0, 0.3]])
+    observed = np.ones((1, 2), dtype=bool)
+    s_f = np.array([[0.2, 0.2]])
+    _, _, post, p_obs, f_val = _kernel(
+        np.zeros((1, 2)), np.zeros((1, 2)), prior, s_f, observed, pignistic=False
+    )
+    ref_post, ref_p = planner.bayes_update(prior, np.zeros((1, 2)))
+    np.testing.assert_array_equal(post, ref_post)
+    np.testing.assert_array_equal(p_obs, ref_p)
+    assert np.all(np.isfinite(f_val))
+
+
+def test_kernel_on_a_lone_cell_keeps_masses_valid() -> None:
+    """On a 1 x 1 grid m_t can reach 1; overlapping agents' scores must not push m_f below 0."""
+    rng = np.random.default_rng(3)
+    # keep = prod over agents of (1 - s_f) and s_f = 1 - keep, as the planner combines
+    # three or more overlapping agents; 1 - (1 - keep) differs from keep by an ulp
+    keep = np.prod(1.0 - rng.uniform(0.1, 0.3, size=(4, 1, 2000)), axis=0)
+    out_t, out_f, *_ = _kernel(
+        np.ones((1, 2000)), np.zeros((1, 2000)), np.full((1, 2000), 0.5), 1.0 - keep,
+        np.ones((1, 2000), dtype=bool), lone_cell=True, keep=keep,
+    )  # fmt: skip
+    assert np.all(out_f >= 0.0) and np.all(out_t <= 1.0)
+    assert np.all(out_t + out_f <= 1.0 + 1e-15)

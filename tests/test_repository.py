@@ -31,21 +31,32 @@ def test_models_and_planner_do_not_import_pybullet() -> None:
             assert "from uavsim" not in text, path
 
 
-def _blas_threads_after_import(env_value: str | None) -> str:
+def _thread_settings_after_import(**user: str) -> dict[str, str | None]:
+    import json
     import os
     import subprocess
     import sys
 
-    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
-    if env_value is not None:
-        env["OPENBLAS_NUM_THREADS"] = env_value
-    code = "import os, uavsim; print(os.environ['OPENBLAS_NUM_THREADS'])"
+    names = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+    env = {k: v for k, v in os.environ.items() if k not in names}
+    env.update(user)
+    code = (
+        f"import json, os, uavsim; print(json.dumps({{n: os.environ.get(n) for n in {names!r}}}))"
+    )
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     )
-    return out.stdout.strip()
+    return json.loads(out.stdout)
 
 
 def test_uavsim_defaults_blas_to_one_thread_but_respects_the_user() -> None:
-    assert _blas_threads_after_import(None) == "1"
-    assert _blas_threads_after_import("3") == "3"
+    assert set(_thread_settings_after_import().values()) == {"1"}
+    # any one setting of the user's leaves all three alone (OpenBLAS reads its own
+    # variable before OMP_NUM_THREADS, so setting only that one would override the user)
+    chosen = _thread_settings_after_import(OMP_NUM_THREADS="3")
+    assert chosen == {
+        "OPENBLAS_NUM_THREADS": None,
+        "OMP_NUM_THREADS": "3",
+        "MKL_NUM_THREADS": None,
+    }
+    assert _thread_settings_after_import(OPENBLAS_NUM_THREADS="2")["OPENBLAS_NUM_THREADS"] == "2"
