@@ -160,8 +160,9 @@ def binary_entropy(x: np.ndarray) -> np.ndarray:
     """``H_b(x) = -x ln x - (1-x) ln(1-x)`` [nats], elementwise, 0 at 0 and 1."""
     x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        h = -x * np.log(x) - (1.0 - x) * np.log1p(-x)
-    return np.nan_to_num(h, nan=0.0)
+        h = np.asarray(-x * np.log(x) - (1.0 - x) * np.log1p(-x))
+    np.copyto(h, 0.0, where=np.isnan(h))  # 0 ln 0 at x = 0 and x = 1
+    return h
 
 
 def information_gain(p: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -417,11 +418,20 @@ class EfePlanner(ActiveInferencePlanner):
         py = nadirs[:, 1:2] + oy[None, :]
         jj = np.floor(px / cell).astype(np.int64)
         ii = np.floor(py / cell).astype(np.int64)
-        pol, smp = np.nonzero((ii >= 0) & (ii < grid.rows) & (jj >= 0) & (jj < grid.cols))
-        ii, jj = ii[pol, smp], jj[pol, smp]
-        alpha = retention(now - self.last_seen[ii, jj], memory)
-        p = 0.5 * (1.0 + alpha * (self.m_t[ii, jj] - self.m_f[ii, jj]))
-        w = w[smp]
+        on_map = (ii >= 0) & (ii < grid.rows) & (jj >= 0) & (jj < grid.cols)
+        # flat cell indices and np.take: 2-D fancy indexing costs several times more
+        if on_map.all():  # the usual case, far from the map's edges
+            n_smp = ox.size
+            pol = np.repeat(np.arange(n_pol), n_smp)
+            flat = (ii * grid.cols + jj).ravel()
+            sx, sy, w = px.ravel(), py.ravel(), np.tile(w, n_pol)
+        else:
+            pol, smp = np.nonzero(on_map)
+            flat = ii[pol, smp] * grid.cols + jj[pol, smp]
+            sx, sy, w = px[pol, smp], py[pol, smp], w[smp]
+        alpha = retention(now - np.take(self.last_seen.ravel(), flat), memory)
+        m_diff = np.take(self.m_t.ravel(), flat) - np.take(self.m_f.ravel(), flat)
+        p = 0.5 * (1.0 + alpha * m_diff)
         others = (
             np.zeros((0, 2)) if others_xy is None else np.asarray(others_xy, float).reshape(-1, 2)
         )
@@ -434,11 +444,12 @@ class EfePlanner(ActiveInferencePlanner):
             miss = np.ones(x.shape)
             for ox_, oy_ in others:
                 o2 = (x - ox_) ** 2 + (y - oy_) ** 2
-                miss *= 1.0 - np.where(o2 <= r2, np.exp(-o2 * inv), 0.0)
+                inside = o2 <= r2  # outside a mate's disc w_o = 0
+                miss[inside] *= 1.0 - np.exp(-o2[inside] * inv)
             return miss
 
         if len(others):
-            miss = team_miss(px[pol, smp], py[pol, smp])
+            miss = team_miss(sx, sy)
             gain = information_gain(p, 1.0 - miss * (1.0 - w)) - information_gain(p, 1.0 - miss)
         else:
             gain = information_gain(p, w)
