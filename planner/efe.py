@@ -419,16 +419,15 @@ class EfePlanner(ActiveInferencePlanner):
         jj = np.floor(px / cell).astype(np.int64)
         ii = np.floor(py / cell).astype(np.int64)
         on_map = (ii >= 0) & (ii < grid.rows) & (jj >= 0) & (jj < grid.cols)
-        # flat cell indices and np.take: 2-D fancy indexing costs several times more
-        if on_map.all():  # the usual case, far from the map's edges
-            n_smp = ox.size
-            pol = np.repeat(np.arange(n_pol), n_smp)
-            flat = (ii * grid.cols + jj).ravel()
-            sx, sy, w = px.ravel(), py.ravel(), np.tile(w, n_pol)
-        else:
-            pol, smp = np.nonzero(on_map)
-            flat = ii[pol, smp] * grid.cols + jj[pol, smp]
-            sx, sy, w = px[pol, smp], py[pol, smp], w[smp]
+        # everything as flat (policy, sample) vectors and 1-D gathers, which cost several
+        # times less than 2-D fancy indexing
+        n_smp = ox.size
+        pol = np.repeat(np.arange(n_pol), n_smp)
+        flat = (ii * grid.cols + jj).ravel()
+        sx, sy, w = px.ravel(), py.ravel(), np.tile(w, n_pol)
+        if not on_map.all():  # footprints reaching over the map's edges
+            keep = np.flatnonzero(on_map.ravel())
+            pol, flat, sx, sy, w = pol[keep], flat[keep], sx[keep], sy[keep], w[keep]
         alpha = retention(now - np.take(self.last_seen.ravel(), flat), memory)
         m_diff = np.take(self.m_t.ravel(), flat) - np.take(self.m_f.ravel(), flat)
         p = 0.5 * (1.0 + alpha * m_diff)
