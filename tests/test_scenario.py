@@ -319,9 +319,11 @@ def test_efe_options_are_read_written_back_and_reach_the_planner() -> None:
     assert options == {
         "n_headings": 8,
         "target_preference": 2.5,
+        "lattice_fraction": 0.1,  # not set: the planner's default, written out
         "step_fractions": (1.0, 0.0),
         "memory_ticks": 50.0,  # 10 s at 5 ticks per second
     }
+    assert "lattice_fraction = 0.1" in scenario_to_toml(scenario)
     again = parse_scenario(scenario_to_toml(scenario))
     assert again.planner == scenario.planner
     planner = make_planner("efe", scenario.grid, 1, rng=np.random.default_rng(0), **options)
@@ -330,11 +332,21 @@ def test_efe_options_are_read_written_back_and_reach_the_planner() -> None:
     assert planner.policies(4.0).shape == (9, 2)  # 8 headings at full step, and hovering
     forever = "[planner]\nname = 'efe'\n[planner.efe]\nforgetting = false\n"
     never = parse_scenario(MINIMAL + forever)
-    assert never.planner.planner_options(5.0) == {"memory_ticks": math.inf}
-    # other planners ignore the table; without it efe keeps its own defaults
+    assert never.planner.planner_options(5.0)["memory_ticks"] == math.inf
+    # the defaults are EfePlanner's own; other planners ignore the table
     other = parse_scenario(MINIMAL + EFE_TABLE.replace('"efe"', '"greedy"', 1))
     assert other.planner.planner_options(5.0) == {}
     assert parse_scenario(MINIMAL).planner.planner_options(5.0) == {}
+    default = parse_scenario(MINIMAL + "[planner]\nname = 'efe'\n").planner.planner_options(5.0)
+    alone = EfePlanner(scenario.grid, 1, **default)
+    reference = EfePlanner(scenario.grid, 1)
+    assert alone.step_fractions == reference.step_fractions
+    assert len(alone.headings) == len(reference.headings) == 16
+    assert (alone.target_preference, alone.lattice_fraction, alone.memory_ticks) == (
+        reference.target_preference,
+        reference.lattice_fraction,
+        None,
+    )
 
 
 def test_efe_options_can_be_set_by_key_path() -> None:

@@ -45,6 +45,7 @@ layout; loading it back gives an equal :class:`Scenario`.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 import math
 import re
@@ -59,7 +60,7 @@ from models.grid import Grid
 from models.sensor import SensorParams, footprint_radius
 from models.targets import DEFAULT_TARGET_SIZE_M, TargetSpec
 from models.wind import WindModel, dryden_low_altitude
-from planner.efe import check_efe_options
+from planner.efe import EfePlanner, check_efe_options
 from planner.registry import PLANNERS
 from uavsim.control.config import controller_options
 from uavsim.errors import ScenarioError
@@ -258,22 +259,31 @@ class SensorSpec:
     gimbal_stabilised: bool = True
 
 
+#: The keyword options of :class:`planner.efe.EfePlanner` and their defaults, read from
+#: its signature so that the two never disagree.
+_EFE_DEFAULTS: dict[str, Any] = {
+    name: parameter.default
+    for name, parameter in inspect.signature(EfePlanner.__init__).parameters.items()
+    if parameter.kind is inspect.Parameter.KEYWORD_ONLY
+}
+
+
 @dataclass(frozen=True)
 class EfeSpec:
     """Options of the ``efe`` planner (:class:`planner.efe.EfePlanner`); other planners
-    ignore them. ``None`` leaves the planner's own default.
+    ignore them. The defaults are the planner's own.
 
     Attributes
     ----------
-    n_headings : int or None
-        Candidate headings ``K`` [-] (planner default 16).
-    target_preference : float or None
-        Preference for a detection over none [nats] (default 4).
-    lattice_fraction : float or None
-        Epistemic lattice spacing in sensor radii [-] (default 0.1).
-    step_fractions : tuple of float or None
+    n_headings : int
+        Candidate headings ``K`` [-].
+    target_preference : float
+        Preference for a detection over none [nats].
+    lattice_fraction : float
+        Epistemic lattice spacing in sensor radii [-].
+    step_fractions : tuple of float
         Step lengths of the policies as fractions of the waypoint step [-], 0 for
-        hovering (default 1, 0.5, 0.25, 0).
+        hovering.
     memory_s : float or None
         Time constant ``T`` of the forgetting model [s]; ``None``: the sensor radius in
         cells, in ticks (20 s in the built-in scenarios).
@@ -281,19 +291,20 @@ class EfeSpec:
         False keeps evidence for ever (``T`` infinite; ``memory_s`` must be unset).
     """
 
-    n_headings: int | None = None
-    target_preference: float | None = None
-    lattice_fraction: float | None = None
-    step_fractions: tuple[float, ...] | None = None
+    n_headings: int = _EFE_DEFAULTS["n_headings"]
+    target_preference: float = _EFE_DEFAULTS["target_preference"]
+    lattice_fraction: float = _EFE_DEFAULTS["lattice_fraction"]
+    step_fractions: tuple[float, ...] = tuple(_EFE_DEFAULTS["step_fractions"])
     memory_s: float | None = None
     forgetting: bool = True
 
     def planner_options(self, planner_hz: float) -> dict[str, Any]:
         """Keyword options of :class:`planner.efe.EfePlanner` for a planner rate [Hz]."""
         options: dict[str, Any] = {
-            name: getattr(self, name)
-            for name in ("n_headings", "target_preference", "lattice_fraction", "step_fractions")
-            if getattr(self, name) is not None
+            "n_headings": self.n_headings,
+            "target_preference": self.target_preference,
+            "lattice_fraction": self.lattice_fraction,
+            "step_fractions": self.step_fractions,
         }
         if not self.forgetting:
             options["memory_ticks"] = math.inf
@@ -833,10 +844,11 @@ def _read_planner(top: _Checker) -> PlannerSpec:
 
 
 def _read_efe(c: _Checker) -> EfeSpec:
-    headings = c.integer("n_headings", None, ge=2)
-    preference = c.optional_number("target_preference")
-    lattice = c.optional_number("lattice_fraction", gt=0)
-    fractions: tuple[float, ...] | None = None
+    d = EfeSpec()
+    headings = c.integer("n_headings", d.n_headings, ge=2)
+    preference = c.number("target_preference", d.target_preference)
+    lattice = c.number("lattice_fraction", d.lattice_fraction, gt=0)
+    fractions = d.step_fractions
     if c.has("step_fractions"):
         raw = c.raw("step_fractions")
         key = c.key("step_fractions")
