@@ -25,8 +25,7 @@ arrays; they are masked (left blank).
 
 from __future__ import annotations
 
-import contextlib
-import os
+import io
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +37,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
+
+from uavsim.outputs import atomic_write_bytes
 
 #: Keys of the ``fields`` mapping that :func:`write_all_figures` reads.
 FIELD_KEYS: tuple[str, ...] = ("m_t", "posterior", "kl", "surprisal", "free_energy")
@@ -114,15 +115,9 @@ def _new_figure(three_d: bool = False) -> tuple[Figure, Axes]:
 def _save(fig: Figure, path: str | Path) -> Path:
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.with_name(f".{final.name}.tmp")
-    try:
-        fig.savefig(tmp, format="png", dpi=_DPI)
-        os.replace(tmp, final)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-    return final
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=_DPI)
+    return atomic_write_bytes(final, buffer.getvalue())
 
 
 def _extent(extent_m: Sequence[float]) -> tuple[float, float, float, float]:
