@@ -591,6 +591,18 @@ class _Checker:
             return tuple(self.raw(name, default))
         return _as_vector(self, self.key(name), self.raw(name), length, gt=gt)
 
+    def numbers(
+        self, name: str, default: Any = _REQUIRED, *, ge: float | None = None
+    ) -> tuple[float, ...]:
+        """A non-empty array of numbers of any length."""
+        if not self.has(name):
+            return tuple(self.raw(name, default))
+        value = self.raw(name)
+        key = self.key(name)
+        if not isinstance(value, list) or not value:
+            self.fail(key, f"must be a non-empty array of numbers, got {_describe(value)}")
+        return tuple(_as_number(self, f"{key}[{k}]", v, ge=ge) for k, v in enumerate(value))
+
     def tables(self, name: str) -> list[tuple[str, Any]]:
         value = self.raw(name, [])
         key = self.key(name)
@@ -848,15 +860,7 @@ def _read_efe(c: _Checker) -> EfeSpec:
     headings = c.integer("n_headings", d.n_headings, ge=2)
     preference = c.number("target_preference", d.target_preference)
     lattice = c.number("lattice_fraction", d.lattice_fraction, gt=0)
-    fractions = d.step_fractions
-    if c.has("step_fractions"):
-        raw = c.raw("step_fractions")
-        key = c.key("step_fractions")
-        if not isinstance(raw, list) or not raw:
-            c.fail(key, f"must be a non-empty array of numbers, got {_describe(raw)}")
-        fractions = tuple(_as_number(c, f"{key}[{k}]", v, ge=0) for k, v in enumerate(raw))
-    else:
-        c.used.add("step_fractions")
+    fractions = c.numbers("step_fractions", d.step_fractions, ge=0)
     memory = c.optional_number("memory_s", gt=0)
     forgetting = c.boolean("forgetting", True)
     if not forgetting and memory is not None:
