@@ -574,6 +574,25 @@ class ActiveInferencePlanner:
         """Replace an agent's remembered heading (unit vector or ``None``)."""
         self._plans[agent].heading = heading
 
+    def head_toward(
+        self,
+        agent: int,
+        position_xy: np.ndarray,
+        goal_xy: np.ndarray,
+        min_distance_m: float = 0.0,
+    ) -> np.ndarray | None:
+        """Turn an agent's heading toward ``goal_xy`` unless the goal is too close.
+
+        The heading changes only when the goal lies at least ``min_distance_m`` (and more
+        than 0) away; otherwise the previous one is kept. Returns the heading now held
+        (``None`` if the agent never had one).
+        """
+        vec = np.asarray(goal_xy, dtype=float) - position_xy
+        norm = float(np.hypot(*vec))
+        if norm > 0.0 and norm >= min_distance_m:
+            self._plans[agent].heading = vec / norm
+        return self._plans[agent].heading
+
     def select_waypoint(
         self,
         agent: int,
@@ -589,17 +608,14 @@ class ActiveInferencePlanner:
         source. Here: one step toward ``argmin F``, keeping the previous heading when
         the vector is shorter than half a cell, holding position before any heading.
         """
-        plan = self._plans[agent]
+        heading = self.heading_of(agent)
         if np.isfinite(argmin_f):
-            vec = argmin_xy - position_xy
-            norm = float(np.hypot(*vec))
-            if norm >= 0.5 * self.grid.cell_m:
-                plan.heading = vec / norm
-        if plan.heading is None:
+            heading = self.head_toward(agent, position_xy, argmin_xy, 0.5 * self.grid.cell_m)
+        if heading is None:
             return position_xy.copy(), WaypointSource.HOLD
-        return position_xy + self.step_for(
-            observation.scores
-        ) * plan.heading, WaypointSource.FREE_ENERGY
+        return position_xy + self.step_for(observation.scores) * heading, (
+            WaypointSource.FREE_ENERGY
+        )
 
     def _plan(self, observations: Sequence[AgentObservation]) -> TickResult:
         grid = self.grid
@@ -630,10 +646,7 @@ class ActiveInferencePlanner:
                 target = plan.queue[0]
                 sources.append(WaypointSource.PREPROGRAMMED)
                 waypoints[k] = target
-                vec = target - pos
-                norm = float(np.hypot(*vec))
-                if norm > 0:
-                    plan.heading = vec / norm
+                self.head_toward(k, pos, target)
                 continue
             waypoints[k], source = self.select_waypoint(k, obs, pos, argmin_xy[k], argmin_f[k])
             sources.append(source)

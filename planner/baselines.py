@@ -235,10 +235,7 @@ class LawnmowerPlanner(ActiveInferencePlanner):
                 k = 1 if len(route) > 1 else 0
         self._next[agent] = k
         goal = route[k]
-        vec = goal - position_xy
-        norm = float(np.hypot(*vec))
-        if norm > 0:
-            self.set_heading(agent, vec / norm)
+        self.head_toward(agent, position_xy, goal)
         step = self.step_for(observation.scores)
         return carrot(position_xy, goal, step), WaypointSource.FREE_ENERGY
 
@@ -275,10 +272,7 @@ class RandomPlanner(ActiveInferencePlanner):
             point = self.rng.uniform(0.0, 1.0, size=2) * (self.grid.width_m, self.grid.height_m)
             goal = self.grid.clip_xy(point)
             self._goals[agent] = goal
-        vec = goal - position_xy
-        norm = float(np.hypot(*vec))
-        if norm > 0:
-            self.set_heading(agent, vec / norm)
+        self.head_toward(agent, position_xy, goal)
         return carrot(position_xy, goal, self.step_for(observation.scores)), (
             WaypointSource.FREE_ENERGY
         )
@@ -373,11 +367,7 @@ class GreedyPlanner(ActiveInferencePlanner):
         heading = self.heading_of(agent)
         goal = self.most_uncertain(position_xy, observation.scores.radius_m, heading)
         if goal is not None:
-            vec = goal - position_xy
-            norm = float(np.hypot(*vec))
-            if norm >= 0.5 * self.grid.cell_m:
-                heading = vec / norm
-                self.set_heading(agent, heading)
+            heading = self.head_toward(agent, position_xy, goal, 0.5 * self.grid.cell_m)
         if heading is None:
             return position_xy.copy(), WaypointSource.HOLD
         return position_xy + self.step_for(observation.scores) * heading, (
