@@ -9,6 +9,8 @@ cost model.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from models.grid import Window
@@ -88,31 +90,50 @@ def _ring_in(stencil: Stencil, region: Window) -> np.ndarray:
     return np.nonzero(inside)[0]
 
 
+def _interior_blocks(
+    src: np.ndarray, out: np.ndarray, stencil: Stencil, scratch: Scratch, region: Window
+) -> Iterator[tuple[int, np.ndarray, np.ndarray, list[np.ndarray]]]:
+    """Cache-sized row blocks of the interior cells of ``region``.
+
+    Yields ``(i0, block, dst, buffers)``: the first grid row of the block, the block of
+    ``src`` with a one-cell halo (shape ``(n + 2, width + 2)``), the matching view of
+    ``out`` without it (``(n, width)``) and scratch buffers of the halo shape.
+    """
+    inner = _interior_part(region, src.shape)
+    if not stencil.has_interior or inner.is_empty:
+        return
+    j0, j1 = inner.j0, inner.j1
+    width = j1 - j0
+    step = block_rows(width + 2)
+    for i0 in range(inner.i0, inner.i1, step):
+        i1 = min(inner.i1, i0 + step)
+        buffers = scratch.take(i1 - i0 + 2, width + 2)
+        yield i0, src[i0 - 1 : i1 + 1, j0 - 1 : j1 + 1], out[i0:i1, j0:j1], buffers
+
+
+def _square_product(values: np.ndarray, spare: np.ndarray, dst: np.ndarray) -> None:
+    """``dst`` = product over each cell's 3 x 3 window of ``values`` (with its halo),
+    separably: products along rows into ``spare``, then along columns."""
+    width = dst.shape[1]
+    row_p = spare[:, :width]
+    np.multiply(values[:, :-2], values[:, 1:-1], out=row_p)
+    row_p *= values[:, 2:]
+    np.multiply(row_p[:-2], row_p[1:-1], out=dst)
+    dst *= row_p[2:]
+
+
 def diffuse_t_region(
     m_t: np.ndarray, stencil: Stencil, out_t: np.ndarray, scratch: Scratch, region: Window
 ) -> None:
     w = 1.0 / (stencil.n_interior + 1)
-    inner = _interior_part(region, m_t.shape)
-    if stencil.has_interior and not inner.is_empty:
-        j0, j1 = inner.j0, inner.j1
-        width = j1 - j0
-        step = block_rows(width + 2)
-        for i0 in range(inner.i0, inner.i1, step):
-            i1 = min(inner.i1, i0 + step)
-            n = i1 - i0
-            fac, acc, _, _, _, _ = scratch.take(n + 2, width + 2)
-            np.multiply(m_t[i0 - 1 : i1 + 1, j0 - 1 : j1 + 1], -w, out=fac)
-            fac += 1.0
-            dst = out_t[i0:i1, j0:j1]
-            if stencil.topology == "square":
-                row_p = acc[:, :width]
-                np.multiply(fac[:, :-2], fac[:, 1:-1], out=row_p)
-                row_p *= fac[:, 2:]
-                np.multiply(row_p[:-2], row_p[1:-1], out=dst)
-                dst *= row_p[2:]
-            else:
-                _hex_block(fac, np.multiply, dst, i0)
-            np.subtract(1.0, dst, out=dst)
+    for i0, src, dst, (fac, acc, *_) in _interior_blocks(m_t, out_t, stencil, scratch, region):
+        np.multiply(src, -w, out=fac)
+        fac += 1.0
+        if stencil.topology == "square":
+            _square_product(fac, acc, dst)
+        else:
+            _hex_block(fac, np.multiply, dst, i0)
+        np.subtract(1.0, dst, out=dst)
     sel = _ring_in(stencil, region)
     if sel.size:
         members = stencil.ring_members[sel]
@@ -127,38 +148,24 @@ def diffuse_f_region(
     m_f: np.ndarray, stencil: Stencil, out_f: np.ndarray, scratch: Scratch, region: Window
 ) -> None:
     w = 1.0 / (stencil.n_interior + 1)
-    inner = _interior_part(region, m_f.shape)
-    if stencil.has_interior and not inner.is_empty:
-        j0, j1 = inner.j0, inner.j1
-        width = j1 - j0
-        step = block_rows(width + 2)
-        for i0 in range(inner.i0, inner.i1, step):
-            i1 = min(inner.i1, i0 + step)
-            n = i1 - i0
-            root, acc, _, _, _, _ = scratch.take(n + 2, width + 2)
-            src = m_f[i0 - 1 : i1 + 1, j0 - 1 : j1 + 1]
-            dst = out_f[i0:i1, j0:j1]
-            if stencil.topology == "square":
-                # prod m_f ** (1/9) as a product of ninth roots: two cube roots, which
-                # (unlike log and exp) have no slow path for the many zeros of m_f.
-                np.cbrt(src, out=root)
-                np.cbrt(root, out=root)
-                row_p = acc[:, :width]
-                np.multiply(root[:, :-2], root[:, 1:-1], out=row_p)
-                row_p *= root[:, 2:]
-                np.multiply(row_p[:-2], row_p[1:-1], out=dst)
-                dst *= row_p[2:]
-            else:
-                # prod m_f ** (1/7) = exp(sum ln m_f / 7), zeros kept apart so that the
-                # logarithms never see them.
-                zero = src == 0.0
-                np.log(np.where(zero, 1.0, src), out=root)
-                _hex_block(root, np.add, dst, i0)
-                dst *= w
-                np.exp(dst, out=dst)
-                any_zero = np.zeros(dst.shape)
-                _hex_block(zero.astype(np.float64), np.add, any_zero, i0)
-                dst[any_zero > 0] = 0.0
+    for i0, src, dst, (root, acc, *_) in _interior_blocks(m_f, out_f, stencil, scratch, region):
+        if stencil.topology == "square":
+            # prod m_f ** (1/9) as a product of ninth roots: two cube roots, which
+            # (unlike log and exp) have no slow path for the many zeros of m_f.
+            np.cbrt(src, out=root)
+            np.cbrt(root, out=root)
+            _square_product(root, acc, dst)
+        else:
+            # prod m_f ** (1/7) = exp(sum ln m_f / 7), zeros kept apart so that the
+            # logarithms never see them.
+            zero = src == 0.0
+            np.log(np.where(zero, 1.0, src), out=root)
+            _hex_block(root, np.add, dst, i0)
+            dst *= w
+            np.exp(dst, out=dst)
+            any_zero = np.zeros(dst.shape)
+            _hex_block(zero.astype(np.float64), np.add, any_zero, i0)
+            dst[any_zero > 0] = 0.0
     sel = _ring_in(stencil, region)
     if sel.size:
         members = stencil.ring_members[sel]
