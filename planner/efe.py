@@ -126,7 +126,7 @@ varying number of samples inside each disc, a bias of the order of a per cent be
 policies, as large as the differences between hovering and moving over freshly seen
 land. The pragmatic sum runs at full resolution but only over the few cells with
 ``m_t > 1e-4`` (the map is sparse in ``m_t``). The last-seen tick of every cell is kept
-by marking each tick's observed cells inside the agents' score windows. Team-mates
+by marking each tick's observed cells inside the bounding box of the agents' windows. Team-mates
 farther than ``2 r`` plus a step cannot share a footprint and are left out. Cost per
 agent and tick: ``O(P (1 + n_near) (r / lattice)^2 + P n_{m_t})`` with ``P = 3 K + 1``
 policies by default and ``n_near`` the team-mates within reach.
@@ -314,19 +314,22 @@ class EfePlanner(ActiveInferencePlanner):
         return max(1.0, radius_m / self.grid.cell_m)
 
     def tick(self, observations: Sequence[AgentObservation]) -> TickResult:
-        """As the base class; also notes every agent's position and the cells observed."""
+        """As the base class; also notes every agent's position for the separation rule."""
         if len(observations) == self.n_agents:
-            now = self.tick_count + 1  # the tick these observations belong to
             for k, obs in enumerate(observations):
                 self._positions[k] = np.asarray(obs.position_xy, dtype=float)[:2]
                 blind = not obs.scores.radius_m > 0
                 self._next_nadir[k] = np.nan if blind else self._positions[k]
-                w = obs.scores.window
-                if not w.is_empty and w.i0 >= 0 and w.j0 >= 0:
-                    seen = self.last_seen[w.slices]
-                    if seen.shape == obs.scores.observed.shape:
-                        seen[obs.scores.observed] = now
         return super().tick(observations)
+
+    def _plan(self, observations: Sequence[AgentObservation]) -> TickResult:
+        # The base tick has combined (and checked) every agent's observed cells by now:
+        # mark them with this tick before the policies are scored.
+        box = self._last_box
+        if not box.is_empty:
+            seen = self.last_seen[box.slices]
+            seen[self._observed[box.slices]] = self.tick_count
+        return super()._plan(observations)
 
     def clearance(self, agent: int, position_xy: np.ndarray, step_m: float) -> np.ndarray:
         """Per policy, the least distance from its step to another agent [m], shape (P,).
