@@ -181,7 +181,9 @@ Pure numpy; no PyBullet.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -195,6 +197,32 @@ __all__ = ["EfeOptions", "EfePlanner", "binary_entropy", "information_gain", "re
 
 #: m_t below which a cell is left out of the pragmatic sum [-].
 _MT_FLOOR = 1e-4
+
+_KERNELS: list[ModuleType] = []
+_KERNELS_LOCK = threading.Lock()
+
+
+def _as_uint8(mask: np.ndarray) -> np.ndarray:
+    """A boolean mask as a read-only C-contiguous uint8 array (a view when it already
+    is C-contiguous): one argument type for the kernel, whatever the caller passes."""
+    out = np.ascontiguousarray(mask, dtype=np.bool_).view(np.uint8)
+    out.flags.writeable = False
+    return out
+
+
+def _kernels() -> ModuleType:
+    """:mod:`planner._efe_kernels`, imported and warmed up on first use (numba takes
+    ~0.3 s to import, so ``import planner`` and ``uavsim --help`` never load it; the
+    cached kernels load in ~0.2 s, the first compilation on a machine takes seconds)."""
+    if _KERNELS:
+        return _KERNELS[0]
+    with _KERNELS_LOCK:
+        if not _KERNELS:
+            from planner import _efe_kernels
+
+            _efe_kernels.warm_up()
+            _KERNELS.append(_efe_kernels)
+        return _KERNELS[0]
 
 
 def binary_entropy(x: np.ndarray) -> np.ndarray:
@@ -359,7 +387,7 @@ class EfePlanner:
         #: unit direction (zero for hover) and step fraction of every policy
         self._directions = np.concatenate(units)
         self._fractions = np.concatenate(scale)
-        self._lattice: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        self._lattice: dict[tuple[int, int], tuple[int, np.ndarray, np.ndarray, np.ndarray]] = {}
         self._heading = Headings()
         self._grid: Grid | None = None
         self._evidence: MapView | None = None
@@ -373,8 +401,17 @@ class EfePlanner:
         self._visibility = np.ones((0, 0))
         self._occluders: tuple[Any, ...] | None = None
         self._blocked = np.zeros((0, 0), dtype=bool)
-        self._field_cache: tuple[Any, Any] | None = None
+        #: what is computed once per view and shared by the agents (value fields, team
+        #: splits, retention tables, the cells above the m_t floor), by key; emptied at
+        #: every observe()
+        self._per_view: dict[tuple[Any, ...], Any] = {}
+        #: some cell's visibility is below 1 (an occluder declared or a cell hidden)
+        self._vis_partial = False
         self._rate_hz = 5.0
+        #: score with the compiled kernels of :mod:`planner._efe_kernels` (``False``: the
+        #: numpy statement of the same equations, the kernels' oracle; same results up
+        #: to the last bits)
+        self.compiled = True
 
     def reset(self, grid: Grid, n_agents: int, rng: np.random.Generator) -> None:
         """Forget headings, team positions and the learned visibility."""
@@ -386,8 +423,9 @@ class EfePlanner:
         self._seen = np.zeros(grid.shape, dtype=np.int32)
         self._hidden = np.zeros(grid.shape, dtype=np.int32)
         self._visibility = np.ones(grid.shape)
+        self._vis_partial = False
         self._occluders = None
-        self._field_cache = None
+        self._per_view = {}
 
     @property
     def visibility(self) -> np.ndarray:
@@ -415,10 +453,23 @@ class EfePlanner:
         self._visibility = np.where(
             self._blocked, 0.0, (self._seen + 1.0) / (self._seen + self._hidden + 1.0)
         )
+        self._vis_partial = bool(self._blocked.any() or self._hidden.any())
 
     def _learn_visibility(self, view: PlannerView) -> None:
         """Count, per cell, the ticks it was inside a footprint and seen or hidden."""
         self._declare(tuple(view.occluders))
+        if self.compiled:
+            learn = _kernels().learn_visibility
+            for agent in view.agents:
+                sw = agent.scores
+                if not sw.window.is_empty:
+                    n_hidden = learn(
+                        self._seen, self._hidden, self._visibility, self._blocked,
+                        _as_uint8(sw.footprint), _as_uint8(sw.observed),
+                        sw.window.i0, sw.window.j0, self._vis_partial,
+                    )  # fmt: skip
+                    self._vis_partial = self._vis_partial or n_hidden > 0
+            return
         for agent in view.agents:
             sw = agent.scores
             if sw.window.is_empty:
@@ -427,7 +478,9 @@ class EfePlanner:
             inside = sw.footprint
             seen = inside & sw.observed
             self._seen[sl] += seen
-            self._hidden[sl] += inside & ~seen
+            hidden = inside & ~seen
+            self._hidden[sl] += hidden
+            self._vis_partial = self._vis_partial or bool(hidden.any())
             s, h = self._seen[sl], self._hidden[sl]
             self._visibility[sl] = np.where(self._blocked[sl], 0.0, (s + 1.0) / (s + h + 1.0))
 
@@ -459,12 +512,42 @@ class EfePlanner:
         others = others[np.all(np.isfinite(others), axis=1)]
         if others.size == 0:
             return np.full(len(self._directions), np.inf)
+        if self.compiled:
+            out = np.empty(len(self._directions))
+            _kernels().clearance(
+                np.ascontiguousarray(others[:, 0]), np.ascontiguousarray(others[:, 1]),
+                float(position_xy[0]), float(position_xy[1]), self._directions,
+                self._fractions * step_m, out,
+            )  # fmt: skip
+            return out
         rel = others - position_xy  # (m, 2)
         lengths = self._fractions * step_m
         along = np.clip(rel @ self._directions.T, 0.0, lengths)  # (m, P) projection on step
         closest = along[..., None] * self._directions[None, :, :]  # (m, P, 2)
         dist = np.linalg.norm(rel[:, None, :] - closest, axis=-1)
         return dist.min(axis=0)
+
+    def _lattice_geometry(self, radius_m: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The integer geometry of a footprint lattice: spacing [cells], the row/column
+        offsets ``k`` [m] and the square's ``(dx, dy)`` [m], shape (2n+1, 2n+1).
+
+        Cached by ``(spacing, n)``, never by the radius itself: under PyBullet the sensor
+        radius wavers by micrometres from tick to tick, and a cache keyed by the exact
+        radius grew by one entry per agent and tick. What depends on the exact radius
+        (which samples fall inside the disc, their ``w``) is recomputed at every call,
+        so the results are exactly those of that radius.
+        """
+        grid = self._grid_of()
+        spacing = max(1, int(self.options.lattice_fraction * radius_m / grid.cell_m))
+        spacing_m = spacing * grid.cell_m
+        n = int(radius_m // spacing_m)
+        cached = self._lattice.get((spacing, n))
+        if cached is None:
+            k = np.arange(-n, n + 1) * spacing_m
+            dx, dy = np.meshgrid(k, k)
+            cached = (spacing, k, dx, dy)
+            self._lattice[(spacing, n)] = cached
+        return cached
 
     def _footprint_lattice(
         self, radius_m: float
@@ -475,21 +558,11 @@ class EfePlanner:
         A square lattice of spacing ``lattice_fraction * r`` (at least one cell) through
         the nadir, cut to the disc; each sample stands for ``spacing^2`` of map area.
         """
-        cached = self._lattice.get(radius_m)
-        if cached is None:
-            spacing = max(
-                1, int(self.options.lattice_fraction * radius_m / self._grid_of().cell_m)
-            )
-            spacing_m = spacing * self._grid_of().cell_m
-            n = int(radius_m // spacing_m)
-            k = np.arange(-n, n + 1) * spacing_m
-            dx, dy = np.meshgrid(k, k)
-            inside = dx * dx + dy * dy <= radius_m * radius_m
-            dx, dy = dx[inside], dy[inside]
-            w = np.exp(-(dx * dx + dy * dy) / (2.0 * radius_m * radius_m))
-            cached = (dx, dy, w, float(spacing * spacing))
-            self._lattice[radius_m] = cached
-        return cached
+        spacing, _, dx, dy = self._lattice_geometry(radius_m)
+        inside = dx * dx + dy * dy <= radius_m * radius_m
+        dx, dy = dx[inside], dy[inside]
+        w = np.exp(-(dx * dx + dy * dy) / (2.0 * radius_m * radius_m))
+        return dx, dy, w, float(spacing * spacing)
 
     def expected_free_energy(
         self,
@@ -521,9 +594,106 @@ class EfePlanner:
         pragmatic : ndarray, shape (P,)
             ``c * sum alpha m_t w`` [nats].
         """
-        evidence = self._evidence
-        if evidence is None:
+        if self._evidence is None:
             raise RuntimeError("EfePlanner: no view yet (call plan() or observe())")
+        position_xy = np.asarray(position_xy, dtype=float)
+        if self.compiled:
+            return self._expected_free_energy_compiled(position_xy, radius_m, step_m, others_xy)
+        return self._expected_free_energy_numpy(position_xy, radius_m, step_m, others_xy)
+
+    def _near_mates(
+        self, others_xy: np.ndarray | None, position_xy: np.ndarray, radius_m: float, reach: float
+    ) -> np.ndarray:
+        """The team-mates' nadirs whose footprints can overlap this agent's, shape (m, 2)."""
+        others = (
+            np.zeros((0, 2)) if others_xy is None else np.asarray(others_xy, float).reshape(-1, 2)
+        )
+        near = np.hypot(*(others - position_xy).T) < 2.0 * radius_m + reach
+        return others[near]
+
+    def _cells_above_floor(self, m_t: np.ndarray) -> np.ndarray:
+        """Flat indices (row order) of the map's cells with ``m_t`` above the floor of the
+        pragmatic sum, int64 (found once per map state and shared by the agents)."""
+        evidence = self._evidence
+        assert evidence is not None
+        key = ("floor", evidence.tick, m_t.__array_interface__["data"][0])
+        cells = self._per_view.get(key)
+        if cells is None:
+            cells = self._per_view[key] = np.flatnonzero(m_t.ravel() > _MT_FLOOR)
+        return cells
+
+    def _alpha_table(self, now: int, memory: float) -> np.ndarray:
+        """``retention(a, T)`` for every age ``a = 0..now`` [-] (cached per tick and T)."""
+        key = ("alpha", now, memory)
+        table = self._per_view.get(key)
+        if table is None:
+            table = self._per_view[key] = retention(np.arange(now + 1), memory)
+        return table
+
+    def _expected_free_energy_compiled(
+        self,
+        position_xy: np.ndarray,
+        radius_m: float,
+        step_m: float,
+        others_xy: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`expected_free_energy` by the kernels of :mod:`planner._efe_kernels`."""
+        kernels = _kernels()
+        evidence = self._evidence
+        assert evidence is not None
+        grid = evidence.grid
+        nadirs = grid.clip_xy(position_xy + self.policies(step_m))
+        reach = float(self._fractions.max()) * step_m
+        win = grid.window(position_xy, reach + radius_m)
+        n_pol = len(self._directions)
+        epistemic = np.zeros(n_pol)
+        pragmatic = np.zeros(n_pol)
+        if win.is_empty:
+            return -(epistemic + pragmatic), epistemic, pragmatic
+        memory = self.memory_for(radius_m)
+        now = self._tick + 1
+        nx = np.ascontiguousarray(nadirs[:, 0])
+        ny = np.ascontiguousarray(nadirs[:, 1])
+        alpha = self._alpha_table(now, memory)
+        mates = np.ascontiguousarray(self._near_mates(others_xy, position_xy, radius_m, reach))
+        spacing, kvec, _, _ = self._lattice_geometry(radius_m)
+        # with every cell fully visible (no occluder declared, none hidden yet) v = 1
+        # changes nothing, and the kernels skip reading it
+        use_vis = bool(self.options.occlusion) and self._vis_partial
+        radius = float(radius_m)
+        cell = float(grid.cell_m)
+        m_t, last_seen = evidence.m_t, evidence.last_seen
+        kernels.epistemic(
+            nx, ny, kvec, radius, cell, m_t, evidence.m_f, last_seen, self._visibility,
+            use_vis, alpha, now, mates, float(spacing * spacing), epistemic,
+        )  # fmt: skip
+        if self.options.target_preference > 0:
+            cells = self._cells_above_floor(m_t)
+            cols = grid.cols
+            k0, k1 = np.searchsorted(cells, (win.i0 * cols, win.i1 * cols))
+            kernels.pragmatic(
+                nx, ny, radius, cell, m_t, last_seen, self._visibility, use_vis, alpha, now,
+                mates, cells, int(k0), int(k1), win.j0, win.j1, pragmatic,
+            )  # fmt: skip
+            pragmatic *= self.options.target_preference
+        g = -(epistemic + pragmatic)
+        if self.options.horizon_weight > 0:
+            g = g - self.options.horizon_weight * self._future_value_compiled(
+                nx, ny, radius_m, position_xy, now
+            )
+        return g, epistemic, pragmatic
+
+    def _expected_free_energy_numpy(
+        self,
+        position_xy: np.ndarray,
+        radius_m: float,
+        step_m: float,
+        others_xy: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`expected_free_energy` in plain numpy: the statement of the equations
+        and the compiled kernels' oracle."""
+        evidence = self._evidence
+        assert evidence is not None
         grid = evidence.grid
         nadirs = grid.clip_xy(position_xy + self.policies(step_m))
         reach = float(self._fractions.max()) * step_m
@@ -563,12 +733,8 @@ class EfePlanner:
         alpha = retention(now - np.take(evidence.last_seen.ravel(), flat), memory)
         m_diff = np.take(evidence.m_t.ravel(), flat) - np.take(evidence.m_f.ravel(), flat)
         p = 0.5 * (1.0 + alpha * m_diff)
-        others = (
-            np.zeros((0, 2)) if others_xy is None else np.asarray(others_xy, float).reshape(-1, 2)
-        )
         # team-mates whose footprints can overlap this agent's
-        near = np.hypot(*(others - position_xy).T) < 2.0 * radius_m + reach
-        others = others[near]
+        others = self._near_mates(others_xy, position_xy, radius_m, reach)
 
         def team_miss(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
             """``prod (1 - v w_o)`` of the team-mates at points ``(x, y)`` of visibility
@@ -609,24 +775,28 @@ class EfePlanner:
                 pragmatic = self.options.target_preference * (we * mt[None, :]).sum(axis=1)
         g = -(epistemic + pragmatic)
         if self.options.horizon_weight > 0:
-            g = g - self.options.horizon_weight * self.future_value(
-                nadirs, radius_m, position_xy, memory, now
+            g = g - self.options.horizon_weight * self._future_value_numpy(
+                nadirs, radius_m, position_xy, now
             )
         return g, epistemic, pragmatic
 
-    def _value_field(
-        self, radius_m: float, memory: float, now: int
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def _value_field(self, radius_m: float, now: int) -> tuple[np.ndarray, np.ndarray]:
         """Candidate far goals on a coarse lattice: centres ``(m, 2)`` [m] and the value of
-        a footprint at each [nats] (cached per tick and radius)."""
-        key = (now, radius_m)
-        cached = self._field_cache
-        if cached is not None and cached[0] == key:
-            return cached[1]
+        a footprint at each [nats].
+
+        The field depends on the radius only through the lattice's stride and the disc's
+        reach (integers), so it is cached by those and the tick (and forgotten at every
+        :meth:`observe`): agents whose radii differ by micrometres share it.
+        """
         evidence = self._evidence
         assert evidence is not None
         grid = evidence.grid
         stride = max(1, round(0.25 * radius_m / grid.cell_m))
+        reach = int(radius_m // (stride * grid.cell_m))
+        key = ("field", now, stride, reach)
+        cached = self._per_view.get(key)
+        if cached is not None:
+            return cached
         rows = np.arange(stride // 2, grid.rows, stride)
         cols = np.arange(stride // 2, grid.cols, stride)
         sub = np.ix_(rows, cols)
@@ -639,7 +809,6 @@ class EfePlanner:
         if self.options.occlusion:
             value = value * self._visibility[sub]
         # the value a footprint centred on each sample would see (shifted adds of the disc)
-        reach = int(radius_m // (stride * grid.cell_m))
         padded = np.pad(value, reach)
         disc = np.zeros_like(value)
         for di in range(-reach, reach + 1):
@@ -651,7 +820,7 @@ class EfePlanner:
                     ]
         gx, gy = np.meshgrid((cols + 0.5) * grid.cell_m, (rows + 0.5) * grid.cell_m)
         out = (np.column_stack([gx.ravel(), gy.ravel()]), disc.ravel())
-        self._field_cache = (key, out)
+        self._per_view[key] = out
         return out
 
     def future_value(
@@ -662,8 +831,70 @@ class EfePlanner:
         memory: float,
         now: int,
     ) -> np.ndarray:
-        """The horizon term of every policy [nats], shape (P,) (module docstring)."""
-        goals, value = self._value_field(radius_m, memory, now)
+        """The horizon term of every policy [nats], shape (P,) (module docstring).
+
+        ``memory`` is not used (the horizon has its own time constant,
+        ``horizon_memory_s``); it is kept for the callers of the first version.
+        """
+        nadirs = np.asarray(nadirs, dtype=float).reshape(-1, 2)
+        position_xy = np.asarray(position_xy, dtype=float)
+        if self.compiled:
+            return self._future_value_compiled(
+                np.ascontiguousarray(nadirs[:, 0]),
+                np.ascontiguousarray(nadirs[:, 1]),
+                radius_m,
+                position_xy,
+                now,
+            )
+        return self._future_value_numpy(nadirs, radius_m, position_xy, now)
+
+    def _team_split(self, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The distances from every goal to every team member [m], shape (G, n), and
+        the nearest of them per goal [m] (cached per view)."""
+        key = ("split", id(goals))  # goals: an array the per-view cache holds
+        cached = self._per_view.get(key)
+        if cached is not None:
+            return cached
+        team = self._positions[np.all(np.isfinite(self._positions), axis=1)]
+        d_all = np.hypot(
+            goals[:, None, 0] - team[None, :, 0], goals[:, None, 1] - team[None, :, 1]
+        )
+        cached = self._per_view[key] = (np.ascontiguousarray(d_all), d_all.min(axis=1))
+        return cached
+
+    def _future_value_compiled(
+        self, nx: np.ndarray, ny: np.ndarray, radius_m: float, position_xy: np.ndarray, now: int
+    ) -> np.ndarray:
+        """:meth:`future_value` by :func:`planner._efe_kernels.horizon`."""
+        goals, value = self._value_field(radius_m, now)
+        gx, gy = self._goal_xy(goals)
+        length = float(self.options.horizon_fraction * radius_m)
+        share = int(np.all(np.isfinite(self._positions), axis=1).sum()) > 1
+        if share:
+            d_all, nearest = self._team_split(goals)
+        else:
+            d_all, nearest = np.zeros((value.size, 0)), value
+        out = np.empty(nx.size)
+        _kernels().horizon(
+            nx, ny, gx, gy, value, d_all, nearest, share,
+            float(position_xy[0]), float(position_xy[1]), length, out,
+        )  # fmt: skip
+        return out
+
+    def _goal_xy(self, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The goals' x and y as contiguous vectors [m] (cached with the field)."""
+        key = ("goal_xy", id(goals))  # goals: an array the per-view cache holds
+        cached = self._per_view.get(key)
+        if cached is None:
+            cached = np.ascontiguousarray(goals[:, 0]), np.ascontiguousarray(goals[:, 1])
+            self._per_view[key] = cached
+        return cached
+
+    def _future_value_numpy(
+        self, nadirs: np.ndarray, radius_m: float, position_xy: np.ndarray, now: int
+    ) -> np.ndarray:
+        """:meth:`future_value` in plain numpy (the oracle)."""
+        goals, value = self._value_field(radius_m, now)
         length = self.options.horizon_fraction * radius_m
         team = self._positions[np.all(np.isfinite(self._positions), axis=1)]
         d_self = np.hypot(*(goals - position_xy).T)
@@ -691,6 +922,8 @@ class EfePlanner:
         """
         self._evidence = view.map
         self._tick = view.tick
+        # what was cached for the last view (the map and the team have moved since)
+        self._per_view = {}
         self._memory_ticks = self.options.memory_ticks(view.rate_hz)
         self._rate_hz = view.rate_hz
         self._min_separation = view.min_separation_m

@@ -1,0 +1,464 @@
+r"""Compiled kernels of :class:`planner.efe.EfePlanner`: one agent's policies scored in
+a few fused loops.
+
+:meth:`planner.efe.EfePlanner.expected_free_energy` states the planner's equations in
+plain numpy (policies x footprint samples as flat vectors, the binary entropies with
+``log``/``log1p``, one masked ``exp`` per team-mate); that implementation stays as the
+oracle (``EfePlanner.compiled = False``) and ``tests/test_efe_kernels.py`` checks these
+kernels against it (``G``, the epistemic and the pragmatic sums to <= 1e-9 relative, on
+random maps, team-mates, occluders and footprints over the map's edges). The kernels:
+
+``epistemic(nx, ny, kvec, radius, cell, m_t, m_f, last_seen, vis, use_vis, alpha, now,
+mates, per_sample, out)``
+    the expected information gain of every policy over its footprint lattice.
+``pragmatic(nx, ny, radius, cell, m_t, last_seen, vis, use_vis, alpha, now, mates,
+cells, k0, k1, j0, j1, out)``
+    ``sum alpha m_t v w (team miss)`` of every policy over the cells of a window with
+    ``m_t`` above the floor (times the preference, outside): ``cells`` lists the map's
+    cells above the floor (flat, row order; found once per view by numpy, shared by the
+    agents), ``[k0, k1)`` the part in the window's rows.
+``horizon(nx, ny, gx, gy, value, d_all, nearest, share, px, py, length, out)``
+    the horizon term: the best goal's (shared) value discounted by its distance.
+``clearance(ox, oy, px, py, dirs, lengths, out)``
+    the least distance from every policy's straight step to another agent.
+``learn_visibility(seen, hidden, vis, blocked, footprint, observed, i0, j0, partial)``
+    one agent's look into the visibility counts and the learned visibility.
+
+Where the time went and what replaces it (per agent and tick on ``paper-swarm``: 49
+policies x 317 lattice samples, ~4 team-mates within reach, ~500 cells above the
+``m_t`` floor):
+
+- *Fewer logarithms.* With ``phi(x) = x ln x`` and ``q`` the team-mates' miss
+  probability of a sample (1 without one), ``W1 = 1 - q (1 - w)``, ``W0 = 1 - q``, the
+  marginal gain ``I(p, W1) - I(p, W0)`` (``I(p, w) = H_b(p w) - p H_b(w)``) is, exactly,
+
+  .. math::
+
+      -p q w \ln p - \phi(1 - p W_1) + \phi(1 - p W_0)
+      + p \big(q\, \phi(1 - w) - w\, \phi(q)\big),
+
+  (``phi(p W) - p phi(W) = p W ln p`` for both terms, and ``phi(q (1-w)) - phi(q) =
+  q phi(1-w) - w phi(q)``): four logarithms instead of eight, two without a team-mate
+  (``q = 1``), and ``phi(1 - w)`` is a constant of the lattice where the cell is fully
+  visible. The logarithms and exponentials are :mod:`planner.fast`'s branch-free
+  polynomial ones (<= 1 ulp; numba's own are scalar libm calls on this machine, 5-10x
+  slower than numpy's vectorised ones), written so that the entropy loop vectorises.
+- *No exponential per (sample, team-mate).* The lattice of a footprint is a product of
+  one row and one column offset, so a team-mate's ``exp(-o^2 / 2 r^2)`` is the product of
+  a per-column and a per-row factor: ``2 (2 n + 1)`` exponentials per (policy, mate)
+  instead of one per sample. The test ``o^2 <= r^2`` of whether the sample is in the
+  mate's disc is computed exactly as the oracle does, so the same samples count.
+- *Retention by table.* ``alpha = exp(-age / T)`` for an integer age is read from a
+  table of ``exp(-a / T)``, ``a = 0..now``, computed by numpy once per tick and radius.
+- *The horizon term's maximum* ``max_g V_g exp(-d_g / L)`` is that of
+  ``ln V_g - d_g / L``: one logarithm per goal, a square root per (policy, goal), one
+  exponential per policy (of the best goal, as the oracle computes it).
+
+Results equal the oracle's up to the last bits (sums in the same order, products and
+logarithms rearranged as above; the measured worst relative difference on the tests'
+random cases is 2e-15). Arrays are whole C-contiguous grids (``last_seen`` int64, the
+map's arrays read-only views), policies as separate ``x`` and ``y`` vectors, blocks as
+Python ints, so one specialisation serves every call; :func:`warm_up` loads (or
+compiles, the first time on a machine, a few seconds) exactly those signatures. numba
+is imported only when a planner first scores a policy (:func:`planner.efe._kernels`),
+never by ``import planner``. Every kernel releases the GIL; no fastmath, so the results
+are deterministic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# the polynomial exp/log of the evidence map's kernels: branch-free, <= 1 ulp, inlined
+from planner.fast import _exp, _log0, _log_normal, _log_pair
+
+__all__ = [
+    "clearance",
+    "epistemic",
+    "horizon",
+    "learn_visibility",
+    "pragmatic",
+    "warm_up",
+]
+
+_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+_INLINE = dict(inline="always", fastmath=False, error_model="numpy")
+
+
+_TINY = 2.2250738585072014e-308  # smallest normal float64
+
+
+@njit(**_INLINE)
+def _normal(x):
+    """``x`` if it is a normal positive number, else 1 (whose logarithm is 0): with it
+    ``x ln x`` is 0 at 0 (and below 1e-305 for a subnormal ``x``) with no branch."""
+    return x if x >= _TINY else 1.0
+
+
+@njit(**_INLINE)
+def _phi(x):
+    """``x ln x`` for ``x >= 0``, 0 at 0."""
+    return x * _log_normal(_normal(x))
+
+
+@njit(**_INLINE)
+def _phi_pair(x, y):
+    """``(x ln x, y ln y)`` with one division."""
+    lx, ly = _log_pair(_normal(x), _normal(y))
+    return x * lx, y * ly
+
+
+@njit(**_INLINE)
+def _age_index(now, last, size):
+    """Index of the retention table for a cell last seen at tick ``last``."""
+    a = now - last
+    a = a if a > 0 else 0
+    return a if a < size else size - 1
+
+
+@njit(**_JIT)
+def epistemic(
+    nx, ny, kvec, radius, cell, m_t, m_f, last_seen, vis, use_vis, alpha, now, mates,
+    per_sample, out,
+):  # fmt: skip
+    """Expected information gain of every policy [nats], into ``out`` (shape (P,)).
+
+    ``nx, ny`` (P,): the policies' nadirs [m]; ``kvec`` (2n+1,): the lattice's row and
+    column offsets [m] (the samples are the points ``(kvec[b], kvec[a])`` within
+    ``radius`` of the nadir, in row order, as the oracle's ``meshgrid``); ``mates``
+    (M, 2): the team-mates' next nadirs [m]; ``alpha``: ``exp(-a / T)`` by age ``a``.
+    """
+    rows, cols = m_t.shape
+    mt_flat = m_t.reshape(-1)
+    mf_flat = m_f.reshape(-1)
+    last_flat = last_seen.reshape(-1)
+    vis_flat = vis.reshape(-1)
+    n_pol = nx.size
+    k1 = kvec.size
+    r2 = radius * radius
+    two_r2 = 2.0 * radius * radius
+    inv = 1.0 / (2.0 * radius * radius)
+    n_age = alpha.size
+    n_mates = mates.shape[0]
+    # the lattice cut to the disc, row by row: row r holds the columns b0[r] .. b0[r] +
+    # (start[r + 1] - start[r]) - 1 of lattice row a[r] (a disc's row is an interval)
+    s_w = np.empty(k1 * k1)
+    s_phi = np.empty(k1 * k1)
+    row_a = np.empty(k1, np.int64)
+    row_b0 = np.empty(k1, np.int64)
+    row_start = np.empty(k1 + 1, np.int64)
+    n = 0
+    n_rows = 0
+    for a in range(k1):
+        dy = kvec[a]
+        start = n
+        for b in range(k1):
+            dx = kvec[b]
+            d2 = dx * dx + dy * dy
+            if d2 <= r2:
+                if n == start:
+                    row_b0[n_rows] = b
+                w = _exp(-d2 / two_r2)
+                s_w[n] = w
+                s_phi[n] = _phi(1.0 - w)
+                n += 1
+        if n > start:
+            row_a[n_rows] = a
+            row_start[n_rows] = start
+            n_rows += 1
+    row_start[n_rows] = n
+    buf_p = np.empty(n)
+    buf_w = np.empty(n)
+    buf_v = np.empty(n)
+    buf_q = np.empty(n)
+    buf_phi = np.empty(n)
+    buf_g = np.empty(n)
+    col = np.empty(k1, np.int64)
+    cidx = np.empty(n, np.int64)
+    onmap = np.empty(n, np.bool_)
+    ex = np.empty(k1)
+    dx2 = np.empty(k1)
+    reach2 = 4.0 * r2 * (1.0 + 1e-9) + 1e-9  # beyond, two discs of radius r cannot meet
+    for p in range(n_pol):
+        px = nx[p]
+        py = ny[p]
+        for b in range(k1):
+            col[b] = np.int64(np.floor((px + kvec[b]) / cell))
+        # 1. gather: the predictive probability, w and v of every sample
+        partial = False
+        for r in range(n_rows):
+            i = np.int64(np.floor((py + kvec[row_a[r]]) / cell))
+            s0 = row_start[r]
+            b0 = row_b0[r] - s0
+            s1 = row_start[r + 1]
+            if 0 <= i < rows:
+                base = i * cols
+                for s in range(s0, s1):
+                    j = col[b0 + s]
+                    on = 0 <= j < cols
+                    cidx[s] = base + j if on else 0
+                    onmap[s] = on
+            else:
+                for s in range(s0, s1):
+                    cidx[s] = 0
+                    onmap[s] = False
+        for s in range(n):
+            c = cidx[s]
+            a = alpha[_age_index(now, last_flat[c], n_age)]
+            pp = 0.5 * (1.0 + a * (mt_flat[c] - mf_flat[c]))
+            v = vis_flat[c] if use_vis else 1.0
+            on = onmap[s]
+            buf_p[s] = pp if on else 0.5
+            buf_v[s] = v if on else 0.0
+            buf_q[s] = 1.0
+        for s in range(n):
+            w = s_w[s] * buf_v[s]
+            buf_w[s] = w
+            partial |= buf_v[s] != 1.0 and buf_v[s] != 0.0
+        if partial:
+            for s in range(n):
+                buf_phi[s] = _phi(1.0 - buf_w[s])
+        else:
+            for s in range(n):
+                buf_phi[s] = s_phi[s] if buf_v[s] == 1.0 else 0.0
+        # 2. the team-mates' miss probability, prod (1 - v w_o), on the samples in their discs
+        shared = False
+        for m in range(n_mates):
+            mx = mates[m, 0]
+            my = mates[m, 1]
+            ddx = px - mx
+            ddy = py - my
+            if ddx * ddx + ddy * ddy > reach2:
+                continue
+            shared = True
+            for b in range(k1):
+                d = (px + kvec[b]) - mx
+                dx2[b] = d * d
+                ex[b] = _exp(-(d * d) * inv)
+            for r in range(n_rows):
+                d = (py + kvec[row_a[r]]) - my
+                dy2 = d * d
+                if dy2 > r2:
+                    continue
+                ey = _exp(-dy2 * inv)
+                s0 = row_start[r]
+                b0 = row_b0[r] - s0
+                for s in range(s0, row_start[r + 1]):
+                    b = b0 + s
+                    f = 1.0 - buf_v[s] * (ex[b] * ey)
+                    buf_q[s] *= f if dx2[b] + dy2 <= r2 else 1.0
+        # 3. the gain of every sample (branch-free loops: they vectorise)
+        if shared:
+            for s in range(n):
+                pp = buf_p[s]
+                w = buf_w[s]
+                q = buf_q[s]
+                lnp = _log_normal(_normal(pp))
+                f1, f0 = _phi_pair(1.0 - pp * (1.0 - q * (1.0 - w)), 1.0 - pp * (1.0 - q))
+                buf_g[s] = ((f0 - f1) - pp * (q * w) * lnp) + pp * (q * buf_phi[s] - w * _phi(q))
+        else:
+            for s in range(n):
+                pp = buf_p[s]
+                w = buf_w[s]
+                lp, l1 = _log_pair(_normal(pp), _normal(1.0 - pp * w))
+                buf_g[s] = (pp * buf_phi[s] - (1.0 - pp * w) * l1) - (pp * w) * lp
+        # 4. the sum over samples, in order
+        acc = 0.0
+        for s in range(n):
+            acc += buf_g[s]
+        out[p] = acc * per_sample
+
+
+@njit(**_JIT)
+def pragmatic(
+    nx, ny, radius, cell, m_t, last_seen, vis, use_vis, alpha, now, mates, cells, k0, k1,
+    j0, j1, out,
+):  # fmt: skip
+    """``sum_c alpha_c m_t,c v_c w_uc (team miss)`` of every policy ``u``, into ``out``.
+
+    Over the cells ``cells[k0:k1]`` (flat indices in row order: the map's cells above the
+    ``m_t`` floor in the rows of the window) whose column lies in ``[j0, j1)``;
+    ``w_uc = exp(-e^2 / 2 r^2)`` within the disc, 0 outside.
+    """
+    cols = m_t.shape[1]
+    mt_flat = m_t.reshape(-1)
+    last_flat = last_seen.reshape(-1)
+    vis_flat = vis.reshape(-1)
+    n_pol = nx.size
+    n_age = alpha.size
+    n_mates = mates.shape[0]
+    r2 = radius * radius
+    inv = 1.0 / (2.0 * radius * radius)
+    for p in range(n_pol):
+        out[p] = 0.0
+    for k in range(k0, k1):
+        c = cells[k]
+        i = c // cols
+        j = c - i * cols
+        if j < j0 or j >= j1:
+            continue
+        cy = (i + 0.5) * cell
+        cx = (j + 0.5) * cell
+        coef = mt_flat[c] * alpha[_age_index(now, last_flat[c], n_age)]
+        v = vis_flat[c] if use_vis else 1.0
+        if n_mates:
+            q = 1.0
+            for m in range(n_mates):
+                dx = cx - mates[m, 0]
+                dy = cy - mates[m, 1]
+                o2 = dx * dx + dy * dy
+                if o2 <= r2:
+                    q *= 1.0 - v * _exp(-o2 * inv)
+            coef = coef * q
+        for p in range(n_pol):  # independent accumulators: vectorises over policies
+            ex = cx - nx[p]
+            ey = cy - ny[p]
+            e2 = ex * ex + ey * ey
+            we = _exp(-e2 * inv)
+            we = we if e2 <= r2 else 0.0
+            out[p] += (we * v) * coef
+
+
+@njit(**_JIT)
+def horizon(nx, ny, gx, gy, value, d_all, nearest, share, px, py, length, out):
+    """``max_g V'_g exp(-d(x_u, g) / L)`` of every policy, into ``out`` (shape (P,)).
+
+    ``V'_g = V_g exp(-(d_self,g - nearest_g) / L) / sum_a exp(-(d_all[g, a] -
+    nearest_g) / L)`` when ``share`` (the soft nearest-agent split; ``d_all`` (G, n) the
+    goals' distances to the team members, ``nearest`` the least per goal), else ``V_g``;
+    ``(px, py)`` the agent's position [m].
+    """
+    n_goal = value.size
+    n_pol = nx.size
+    n_team = d_all.shape[1]
+    val = np.empty(n_goal)
+    lnv = np.empty(n_goal)
+    for g in range(n_goal):
+        v = value[g]
+        if share:
+            dx = gx[g] - px
+            dy = gy[g] - py
+            d_self = np.sqrt(dx * dx + dy * dy)
+            den = 0.0
+            for a in range(n_team):
+                den += _exp(-(d_all[g, a] - nearest[g]) / length)
+            v = v * (_exp(-(d_self - nearest[g]) / length) / den)
+        val[g] = v
+        lnv[g] = _log0(v) if v > 0.0 else -np.inf
+    best = np.full(n_pol, -np.inf)
+    arg = np.full(n_pol, -1, np.int64)
+    inv_l = 1.0 / length
+    for g in range(n_goal):
+        if lnv[g] == -np.inf:
+            continue
+        lg = lnv[g]
+        cx = gx[g]
+        cy = gy[g]
+        for p in range(n_pol):  # vectorises over policies
+            dx = nx[p] - cx
+            dy = ny[p] - cy
+            score = lg - np.sqrt(dx * dx + dy * dy) * inv_l
+            better = score > best[p]
+            best[p] = score if better else best[p]
+            arg[p] = g if better else arg[p]
+    for p in range(n_pol):
+        g = arg[p]
+        if g < 0:
+            out[p] = 0.0
+        else:
+            dx = nx[p] - gx[g]
+            dy = ny[p] - gy[g]
+            out[p] = val[g] * _exp(-np.sqrt(dx * dx + dy * dy) / length)
+
+
+@njit(**_JIT)
+def clearance(ox, oy, px, py, dirs, lengths, out):
+    """Least distance from every policy's straight step to the points ``(ox, oy)`` [m].
+
+    The step of policy ``k`` runs from ``(px, py)`` along ``dirs[k]`` for
+    ``lengths[k]``; ``+inf`` without points.
+    """
+    n_pol = lengths.size
+    for k in range(n_pol):
+        dx = dirs[k, 0]
+        dy = dirs[k, 1]
+        best = np.inf
+        for m in range(ox.size):
+            rx = ox[m] - px
+            ry = oy[m] - py
+            along = rx * dx + ry * dy
+            along = min(max(along, 0.0), lengths[k])
+            ex = rx - along * dx
+            ey = ry - along * dy
+            d = np.sqrt(ex * ex + ey * ey)
+            if d < best:
+                best = d
+        out[k] = best
+
+
+@njit(**_JIT)
+def learn_visibility(seen, hidden, vis, blocked, footprint, observed, i0, j0, partial):
+    """Count one look (cells inside ``footprint``, seen if ``observed``; both uint8
+    views of the window's masks) into ``seen`` / ``hidden`` at ``(i0, j0)`` and update
+    ``vis = (s + 1) / (s + h + 1)`` (0 where
+    ``blocked``) on those cells; returns the number of cells counted hidden.
+
+    A cell never hidden and not blocked keeps ``vis = (s + 1) / (s + 1) = 1`` exactly, so
+    only the others are recomputed, and none when no cell of the map was ever hidden or
+    blocked (``partial`` false) and none is in this look.
+    """
+    h, w = footprint.shape
+    n_hidden = 0
+    for a in range(h):  # branch-free on rows of the window: vectorises
+        seen_row = seen[i0 + a, j0 : j0 + w]
+        hidden_row = hidden[i0 + a, j0 : j0 + w]
+        f_row = footprint[a]
+        o_row = observed[a]
+        for b in range(w):
+            f = f_row[b]
+            o = o_row[b]
+            seen_row[b] += f & o
+            miss = f & (1 - o)
+            hidden_row[b] += miss
+            n_hidden += miss
+    if not (partial or n_hidden > 0):
+        return n_hidden
+    for a in range(h):
+        i = i0 + a
+        for b in range(w):
+            j = j0 + b
+            if footprint[a, b] and (hidden[i, j] > 0 or blocked[i, j]):
+                s = seen[i, j]
+                vis[i, j] = 0.0 if blocked[i, j] else (s + 1.0) / ((s + hidden[i, j]) + 1.0)
+    return n_hidden
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on a machine) every kernel for exactly the
+    argument types :class:`~planner.efe.EfePlanner` passes (the map's read-only grids,
+    its own writable ones, Python ints and floats), so that no mission compiles
+    mid-flight."""
+
+    def ro(a: np.ndarray) -> np.ndarray:
+        a = a.view()
+        a.flags.writeable = False
+        return a
+
+    z = np.zeros((4, 4))
+    last = ro(np.zeros((4, 4), dtype=np.int64))
+    vis = np.ones((4, 4))
+    v1 = np.zeros(3)
+    mates = np.zeros((1, 2))
+    kvec = np.array([-1.0, 0.0, 1.0])
+    alpha = np.ones(3)
+    out = np.zeros(3)
+    epistemic(v1, v1, kvec, 1.0, 1.0, ro(z), ro(z), last, vis, True, alpha, 2, mates, 1.0, out)
+    cells = np.zeros(2, dtype=np.int64)
+    pragmatic(v1, v1, 1.0, 1.0, ro(z), last, vis, True, alpha, 2, mates, cells, 0, 2, 0, 4, out)
+    horizon(v1, v1, v1, v1, v1, np.ones((3, 2)), v1, True, 0.0, 0.0, 1.0, out)
+    clearance(v1, v1, 0.0, 0.0, np.zeros((3, 2)), v1, out)
+    mask = ro(np.zeros((2, 2), dtype=np.uint8))
+    counts = np.zeros((4, 4), dtype=np.int32)
+    blocked = np.zeros((4, 4), dtype=np.bool_)
+    learn_visibility(counts, counts.copy(), vis, blocked, mask, mask, 1, 1, True)
