@@ -89,7 +89,7 @@ def test_compiled_scores_equal_the_numpy_oracle(options: dict) -> None:
     rng = np.random.default_rng(12)
     worst = 0.0
     for _ in range(12):
-        planner, grid, positions, radius = _random_case(rng, **options)
+        planner, _grid, positions, radius = _random_case(rng, **options)
         pos = positions[0]
         step = float(rng.uniform(0.2, 1.0)) * radius
         n_mates = int(rng.integers(0, 6))
@@ -97,7 +97,7 @@ def test_compiled_scores_equal_the_numpy_oracle(options: dict) -> None:
         mates = pos + rng.normal(0.0, radius, (n_mates, 2))
         if n_mates:
             mates[0] = pos
-            mates = np.vstack([mates, pos + [5.0 * radius, 0.0]])
+            mates = np.vstack([mates, pos + np.array([5.0 * radius, 0.0])])
         for others in (None, mates):
             fast, slow = _both(planner, pos, radius, step, others)
             for name, a, b in zip(("G", "epistemic", "pragmatic"), fast, slow, strict=True):
@@ -137,7 +137,9 @@ def test_compiled_clearance_equals_the_numpy_oracle() -> None:
         planner.compiled = False
         slow = planner.clearance(k, positions[k], 7.0)
         np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-12)
-        assert fast[-1] == pytest.approx(np.delete(np.hypot(*(positions - positions[k]).T), k).min())
+        assert fast[-1] == pytest.approx(
+            np.delete(np.hypot(*(positions - positions[k]).T), k).min()
+        )
 
 
 def test_compiled_visibility_learning_equals_the_numpy_oracle() -> None:
@@ -176,7 +178,7 @@ def test_lattice_cache_does_not_grow_with_a_wavering_radius() -> None:
     cache is keyed by its integer geometry, so it holds one entry per geometry, and the
     scores are exactly those of a planner that never saw another radius."""
     rng = np.random.default_rng(1)
-    planner, grid, positions, radius = _random_case(rng)
+    planner, _grid, positions, radius = _random_case(rng)
     pos = positions[0]
     radius = 15.3
     for compiled in (True, False):
