@@ -280,3 +280,43 @@ def test_run_key_is_the_resolved_scenario_and_the_code_version() -> None:
     explicit = quick.with_settings({"planner.min_separation_m": 10.0})
     assert identity.run_key(explicit) == identity.run_key(quick)
     assert identity._planner_source("aif") == ""  # built-in: in the code version
+
+
+def test_summary_never_pools_two_settings_of_one_planner(tmp_path: Path) -> None:
+    """A sweep over altitudes (or planner options) besides planners: every setting is an
+    arm of its own in summary.md, and planners are paired only at the same setting."""
+    spec = sweep_spec_from_dict(
+        {
+            "sweep": {"scenario": ["quick"], "planner": ["aif", "random"],
+                      "altitude": [40.0, 60.0], "seed": [1, 2]},
+            "set": {"timing.duration_s": 0.6},
+        }
+    )  # fmt: skip
+    out = tmp_path / "arms"
+    result = run_sweep(spec, out, workers=1, figures=False)
+    assert not result.failed and len(result.ran) == 8
+    rows = read_results(out)
+    assert {r["arm"] for r in rows} == {
+        "aif, altitude=40.0", "aif, altitude=60.0",
+        "random, altitude=40.0", "random, altitude=60.0",
+    }  # fmt: skip
+    summary = (out / "summary.md").read_text()
+    for arm in ("aif, altitude=40.0", "random, altitude=60.0"):
+        assert f"| quick | {arm} | 2 |" in summary
+    paired = list(csv.DictReader((out / "paired.csv").open()))
+    assert {(p["a"], p["b"], p["n"]) for p in paired} == {
+        ("aif, altitude=40.0", "random, altitude=40.0", "2"),
+        ("aif, altitude=60.0", "random, altitude=60.0", "2"),
+    }
+
+
+def test_an_unswept_planner_still_names_the_rows(tmp_path: Path) -> None:
+    spec = sweep_spec_from_dict(
+        {"sweep": {"scenario": ["quick"], "altitude": [40.0, 60.0]},
+         "set": {"timing.duration_s": 0.6}}
+    )  # fmt: skip
+    out = tmp_path / "one"
+    run_sweep(spec, out, workers=1, figures=False)
+    rows = read_results(out)
+    assert [r["planner"] for r in rows] == ["aif", "aif"]
+    assert [r["arm"] for r in rows] == ["aif, altitude=40.0", "aif, altitude=60.0"]

@@ -183,11 +183,16 @@ def fmt(x: float) -> str:
 def _groups(
     rows: Sequence[Mapping[str, Any]],
 ) -> dict[str, dict[str, list[Mapping[str, Any]]]]:
-    """scenario -> planner -> rows, in order of appearance."""
+    """scenario -> arm -> rows, in order of appearance.
+
+    The arm is the row's ``arm`` (the planner and the other swept settings, e.g.
+    ``planner=efe, altitude=60``) when a sweep wrote one, else its ``planner``.
+    """
     out: dict[str, dict[str, list[Mapping[str, Any]]]] = {}
     for row in rows:
         scenario = str(row.get("scenario", ""))
-        out.setdefault(scenario, {}).setdefault(str(row.get("planner", "")), []).append(row)
+        arm = str(row.get("arm") or row.get("planner", ""))
+        out.setdefault(scenario, {}).setdefault(arm, []).append(row)
     return out
 
 

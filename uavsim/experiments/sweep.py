@@ -357,6 +357,10 @@ def build_scenario(job: SweepJob) -> Any:
     return with_settings(load_scenario(job.scenario), settings)
 
 
+#: swept keys that only draw or seed the mission, never an arm of the comparison
+_MISSION_AXES = frozenset({"seed", "scenario", "family"})
+
+
 def _row(job: SweepJob, metrics: Mapping[str, Any], key: str) -> dict[str, Any]:
     row: dict[str, Any] = {"run_id": job.run_id, "run_key": key}
     for name, value in job.values:
@@ -371,10 +375,15 @@ def _row(job: SweepJob, metrics: Mapping[str, Any], key: str) -> dict[str, Any]:
             continue
         if isinstance(value, bool):
             row[name] = int(value)
-        elif isinstance(value, (int, float)) or value is None:
-            row[name] = value
+        elif isinstance(value, (int, float)) or value is None or name == "planner":
+            row[name] = value  # the planner too when it is not swept: the scenario's
         elif name == "path_length_m" and isinstance(value, Mapping):
             row["path_length_m"] = value.get("total")
+    # the arm: the planner and every other swept value that does not draw the mission
+    # (altitudes, options, ...), so that summaries never pool two settings
+    others = [(k, v) for k, v in job.values if k not in _MISSION_AXES and k != "planner"]
+    if others:
+        row["arm"] = ", ".join([str(row.get("planner", "")), *(f"{k}={v}" for k, v in others)])
     return row
 
 
@@ -829,7 +838,7 @@ def _quote_key(key: str) -> str:
 def _groups(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str], list[Mapping[str, Any]]]:
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     for row in rows:
-        key = (str(row.get("scenario", "")), str(row.get("planner", "")))
+        key = (str(row.get("scenario", "")), str(row.get("arm") or row.get("planner", "")))
         groups.setdefault(key, []).append(row)
     return groups
 
@@ -868,8 +877,8 @@ def write_summaries(out: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     text = [
         "# Sweep summary",
         "",
-        "Per scenario and planner: median over the missions [bootstrap 95 % interval "
-        "of the median].",
+        "Per scenario and arm (the planner, with any other swept setting): median over "
+        "the missions [bootstrap 95 % interval of the median].",
         "",
         summary_table(rows),
     ]

@@ -668,12 +668,17 @@ def sweep_reference() -> str:
         f"`{jobs[0].run_id}` to `{jobs[-1].run_id}`.",
         "",
         "A sweep folder holds `runs/RUN_ID/` (one run folder per run, named by its swept "
-        "values, without figures), `results.csv` (one row per finished run: the swept "
-        "values and every number of its `metrics.json`, rewritten after every run), and at "
-        "the end `summary.md` (per scenario and planner, the median and interquartile "
-        "range of the metrics below) and box plots `figures/SCENARIO_METRIC.png`. A run "
-        "is finished when its `metrics.json` exists, so the same command started again "
-        "skips finished runs and flies only the others.",
+        "values, without figures), `results.csv` and `results.parquet` (one row per "
+        "finished run: the swept values, `mission` (every swept value but the planner: "
+        "what planners are paired on), `arm` (the planner and every swept value but "
+        "`scenario`, `family` and `seed`, when there is one: `aif, altitude=40.0`) and "
+        "every number of its `metrics.json`; rewritten after every run), and at the end "
+        "`summary.md` (per scenario and arm, the median of the metrics below with its "
+        "bootstrap 95 % interval, then the paired differences of the planners on the same "
+        "missions), `paired.csv` and box plots `figures/SCENARIO_METRIC.png`. A run is "
+        "reused when its folder holds a finished run of the same resolved scenario and "
+        "code version, so the same command started again flies only what is missing or "
+        "changed.",
         "",
         "| metric in `summary.md` | column |",
         "| --- | --- |",
