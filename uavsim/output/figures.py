@@ -423,8 +423,8 @@ class ProgressSeries:
     mean_idleness_s : ndarray, shape (n,)
         Mean over the cells of the time since each was last observed [s], >= 0.
     detections : ndarray, shape (n,)
-        Cumulative number of detections (target-ticks at which some agent detected a
-        target) up to ``t_s``, non-decreasing, >= 0.
+        Number of targets detected at least once up to ``t_s`` (the mission's
+        ``targets_detected``), non-decreasing, >= 0.
 
     Raises
     ------
@@ -1622,7 +1622,7 @@ def plot_progress(
     *,
     style: FigureStyle = DEFAULT_STYLE,
 ) -> tuple[Path, ...]:
-    """Fig. 8: coverage, mean idleness and cumulative detections against time.
+    """Fig. 8: coverage, mean idleness and the targets detected so far, against time.
 
     Three stacked panels share the time axis.
 
@@ -1656,7 +1656,7 @@ def plot_progress(
         axes[1].set_ylabel("mean\nidleness [s]")
         axes[1].set_ylim(bottom=0)
         axes[2].step(t, progress.detections, where="post", color=color)
-        axes[2].set_ylabel("detections\n(cumulative)")
+        axes[2].set_ylabel("targets\ndetected")
         axes[2].set_ylim(bottom=0)
         axes[2].set_xlabel("time [s]")
         axes[2].set_xlim(min(0.0, float(t[0])), float(t[-1]))
@@ -1664,6 +1664,7 @@ def plot_progress(
             ax.grid(True, linewidth=0.3, color="0.85")
             ax.yaxis.set_major_locator(MaxNLocator(4))
             ax.spines[["top", "right"]].set_visible(False)
+        axes[2].yaxis.set_major_locator(MaxNLocator(4, integer=True))  # a count of targets
         fig.align_ylabels(axes)
         axes[0].set_title("Mission progress")
         return _save(fig, path, style)
