@@ -320,3 +320,9 @@ def test_an_unswept_planner_still_names_the_rows(tmp_path: Path) -> None:
     rows = read_results(out)
     assert [r["planner"] for r in rows] == ["aif", "aif"]
     assert [r["arm"] for r in rows] == ["aif, altitude=40.0", "aif, altitude=60.0"]
+    # the team's totals of the per-agent tables of metrics.json
+    for row in rows:
+        metrics = json.loads((out / "runs" / row["run_id"] / "metrics.json").read_text())
+        assert float(row["energy_wh"]) == pytest.approx(metrics["energy_wh"]["total"])
+        assert float(row["energy_wh"]) > 0
+        assert float(row["path_length_m"]) == pytest.approx(metrics["path_length_m"]["total"])

@@ -377,8 +377,8 @@ def _row(job: SweepJob, metrics: Mapping[str, Any], key: str) -> dict[str, Any]:
             row[name] = int(value)
         elif isinstance(value, (int, float)) or value is None or name == "planner":
             row[name] = value  # the planner too when it is not swept: the scenario's
-        elif name == "path_length_m" and isinstance(value, Mapping):
-            row["path_length_m"] = value.get("total")
+        elif name in ("path_length_m", "energy_wh") and isinstance(value, Mapping):
+            row[name] = value.get("total")  # the team's total (per agent in metrics.json)
     # the arm: the planner and every other swept value that does not draw the mission
     # (altitudes, options, ...), so that summaries never pool two settings
     others = [(k, v) for k, v in job.values if k not in _MISSION_AXES and k != "planner"]
