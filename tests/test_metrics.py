@@ -307,3 +307,20 @@ def test_brier_sample_equals_the_plain_numpy_mean_within_1e12() -> None:
         occupancy[grid.cell_of(targets[k])] = 1.0
     plain = float(np.mean((0.5 * (1.0 + m_t - m_f) - occupancy) ** 2))
     assert abs(tracker.summary()["brier_score"] - plain) <= 1e-12
+
+
+def test_an_agent_counts_as_lost_only_beyond_the_margin_off_the_map() -> None:
+    """A vehicle that overshoots an edge waypoint by a few metres in a turn has not
+    left the area; 10 m beyond the edge (or 10 m off its altitude) it is lost."""
+    from uavsim.mission.metrics import LOST_OFF_MAP_M, lost_agents, off_map
+
+    grid = Grid(rows=64, cols=96, cell_m=10.0)  # 960 x 640 m
+    assert LOST_OFF_MAP_M == 10.0
+    inside_or_near = [(480.0, 320.0), (142.6, 643.4), (-9.9, 100.0), (967.0, 647.0)]
+    beyond = [(480.0, 650.1), (-10.1, 0.0), (968.0, 648.0), (2000.0, 320.0)]
+    assert not any(off_map(grid, p) for p in inside_or_near)
+    assert all(off_map(grid, p) for p in beyond)
+    positions = np.array([[*p, 80.0] for p in inside_or_near + beyond])
+    assert lost_agents(positions, np.full(len(positions), 80.0), grid) == len(beyond)
+    # near the map but 10.5 m below its altitude: lost
+    assert lost_agents(np.array([[142.6, 643.4, 69.5]]), np.array([80.0]), grid) == 1

@@ -16,7 +16,8 @@ planner for the other agents, controller, physics), and adds only what learning 
 Nothing else differs from ``uavsim run``: the same scenario and seed, with the learning
 agents choosing what the planner would have chosen, give the same ``ticks.csv``.
 
-An agent is *lost* when it is off the map or more than
+An agent is *lost* when it is more than
+:data:`uavsim.mission.metrics.LOST_OFF_MAP_M` (10 m) beyond the map's edge or more than
 :data:`uavsim.mission.metrics.LOST_ALTITUDE_ERROR_M` (10 m) off its altitude after a
 tick (the ``agents_lost`` test of the metrics). A lost learning agent is no longer
 controlled: its waypoint is held where it is (clipped to the map by the mission).
@@ -47,7 +48,7 @@ from uavsim.envs.render import draw_frame
 from uavsim.envs.rewards import REWARDS
 from uavsim.errors import ConfigError
 from uavsim.mission.loop import Mission, TickRecord
-from uavsim.mission.metrics import LOST_ALTITUDE_ERROR_M
+from uavsim.mission.metrics import LOST_ALTITUDE_ERROR_M, off_map
 from uavsim.scenario.spec import Scenario
 
 __all__ = ["PolicyPlanner", "ReconCore", "resolve_scenario"]
@@ -256,9 +257,8 @@ class ReconCore:
             self.tracks[k].append(positions[k, :2].copy())
         grid = self.scenario.grid
         for k in self.learners:
-            off_map = not grid.contains(positions[k, :2])
             fallen = abs(float(positions[k, 2]) - self.scenario.agents[k].altitude_m)
-            if off_map or fallen > LOST_ALTITUDE_ERROR_M:
+            if off_map(grid, positions[k, :2]) or fallen > LOST_ALTITUDE_ERROR_M:
                 self.lost[k] = True
         self.reward.moved(self.mission, view, positions)
         self.view = None if self.mission.done else self.mission.sense()

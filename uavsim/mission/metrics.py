@@ -73,10 +73,12 @@ from models.sensor import ScoreWindow
 __all__ = [
     "ALTITUDE_TOLERANCE_M",
     "LOST_ALTITUDE_ERROR_M",
+    "LOST_OFF_MAP_M",
     "MetricsParams",
     "MetricsTracker",
     "lost_agents",
     "mission_metrics",
+    "off_map",
     "path_length",
 ]
 
@@ -466,6 +468,18 @@ ALTITUDE_TOLERANCE_M = 0.5
 #: Altitude error beyond which an agent counts as lost (crashed or tumbling) [m].
 LOST_ALTITUDE_ERROR_M = 10.0
 
+#: Distance beyond the map's edge at which an agent counts as lost [m]: a vehicle that
+#: overshoots a waypoint on the edge by a few metres in a turn has not left the area.
+LOST_OFF_MAP_M = 10.0
+
+
+def off_map(grid: Grid, xy: np.ndarray | Sequence[float]) -> bool:
+    """Whether the point ``xy`` [m] lies more than :data:`LOST_OFF_MAP_M` outside the map."""
+    x, y = float(xy[0]), float(xy[1])
+    dx = max(0.0, -x, x - grid.width_m)
+    dy = max(0.0, -y, y - grid.height_m)
+    return math.hypot(dx, dy) > LOST_OFF_MAP_M
+
 
 def path_length(track: np.ndarray) -> float:
     """Length of a polyline [m].
@@ -495,8 +509,9 @@ def lost_agents(
     grid: Grid,
     phases: Sequence[str] | None = None,
 ) -> int:
-    """Agents that end the mission lost: off the map, crashed or tumbling (more than
-    10 m off their altitude while still flying), or fallen when their battery ran out.
+    """Agents that end the mission lost: off the map (more than 10 m beyond its edge),
+    crashed or tumbling (more than 10 m off their altitude while still flying), or fallen
+    when their battery ran out.
 
     Parameters
     ----------
@@ -514,9 +529,9 @@ def lost_agents(
     lost = 0
     for k in range(len(altitudes)):
         phase = "flying" if phases is None else phases[k]
-        off_map = not grid.contains(positions[k, :2])
+        outside = off_map(grid, positions[k, :2])
         off_altitude = abs(float(positions[k, 2]) - float(altitudes[k])) > LOST_ALTITUDE_ERROR_M
-        if off_map or phase == "lost" or (phase == "flying" and off_altitude):
+        if outside or phase == "lost" or (phase == "flying" and off_altitude):
             lost += 1
     return lost
 
