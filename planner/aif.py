@@ -5,7 +5,7 @@ and its next waypoint lies ``step_m`` along the vector to it (half the sensor ra
 default). Where that vector is shorter than half a cell the previous heading is kept.
 An agent leaving its pre-programmed route keeps the heading it flew there.
 
-Two choices where the paper is silent, both for missions it did not fly (issue 12):
+Two choices where the paper is silent, both for missions it did not fly:
 
 - **Edge band.** The argmin is taken over the footprint's observed cells that lie at
   least ``edge_margin_fraction`` sensor radii inside the map (default 0.5), not over the

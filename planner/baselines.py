@@ -1,4 +1,4 @@
-"""Baseline planners: lawnmower, random waypoints, greedy uncertainty (issue 5).
+"""Baseline planners: lawnmower, random waypoints, greedy uncertainty.
 
 Each implements the planner protocol (:mod:`planner.protocol`) and flies through the
 same mission stack as the active-inference planners: the evidence map, the generative

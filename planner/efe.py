@@ -1,4 +1,4 @@
-r"""An expected-free-energy planner, ``efe`` (issue 5; our variant, not the paper's).
+r"""An expected-free-energy planner, ``efe`` (our variant, not the paper's).
 
 The paper's agent moves toward the cell of least *variational* free energy inside its
 current footprint (Section 8): it looks only at what it sees now. An active-inference

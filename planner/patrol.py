@@ -1,4 +1,4 @@
-"""Patrolling baselines: cyclic patrol, partition patrol, frontier greedy (issue 12).
+"""Patrolling baselines: cyclic patrol, partition patrol, frontier greedy.
 
 What the multi-agent patrolling literature uses as the bar for idleness (e.g.
 Machado et al., "Multi-agent patrolling: an empirical analysis of alternative

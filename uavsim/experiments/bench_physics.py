@@ -2,7 +2,7 @@
 
 For each controller, ``n`` recon vehicles (1 and 10) fly a 20 m horizontal step at
 100 m altitude through the reference shaper, with physics and controller at 240 Hz, no
-wind (like the gym-pybullet-drones figures quoted in issue 3). The real-time factor is
+wind (like the figures gym-pybullet-drones quotes). The real-time factor is
 simulated seconds over wall seconds of :meth:`uavsim.sim.fleet.Fleet.step`; the median
 over ``--repeats`` fresh runs is printed.
 

@@ -1,4 +1,4 @@
-"""Surveillance metrics of a mission, computed online (issue 5).
+"""Surveillance metrics of a mission, computed online.
 
 A :class:`MetricsTracker` is updated by the mission loop once per planner tick, right
 after the planner has fused that tick's observations, and turned into the
@@ -462,7 +462,7 @@ class MetricsTracker:
 # Mission-level figures
 # ---------------------------------------------------------------------------------------
 
-#: Altitude error above which a run is flagged in the metrics [m] (issue 4: 0.5 m).
+#: Altitude error above which a run is flagged in the metrics [m].
 ALTITUDE_TOLERANCE_M = 0.5
 
 #: Altitude error beyond which an agent counts as lost (crashed or tumbling) [m].
