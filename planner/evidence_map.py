@@ -44,7 +44,8 @@ caller with other work to do between ticks (a mission stepping its physics) call
 :meth:`EvidenceMap.start_diffusion` after tick ``n``; with ``threads >= 2`` the
 diffusion then runs in worker threads (the kernels release the GIL) and the next
 :meth:`EvidenceMap.update` only waits for it. The views keep showing the map after tick
-``n`` until then, and the results are identical to the sequential order.
+``n`` until then, and the results are identical to the sequential order. The fusion of
+a large block is then split by rows with a worker too (each row is fused on its own).
 
 numpy and numba; no PyBullet.
 """
@@ -94,6 +95,10 @@ def _read_only(array: np.ndarray) -> np.ndarray:
 _HANDOVER_TIMEOUT_S = 0.0003
 #: Diffusions run on the calling thread after a late hand-over, before trying again.
 _INLINE_AFTER_LATE = 16
+
+#: Rows of the fused block from which its fusion is split with a worker thread (below,
+#: handing over costs more than it saves).
+_SPLIT_ROWS = 64
 
 #: Ticks between recomputations of the tight block of non-zero m_f (it only shrinks
 #: under diffusion, so a stale, larger block is merely slower, never wrong).
@@ -228,8 +233,9 @@ class EvidenceMap:
         the calling thread, in the plain order (diffusion inside :meth:`update`). N >= 2:
         the diffusion runs in ``N - 1`` worker threads, one row band each, started by
         :meth:`start_diffusion` (or by :meth:`update` itself) so that it can overlap the
-        caller's own work; the fusion and the free energy always run on the calling
-        thread.
+        caller's own work; the fusion and the free energy of a block of 64 rows or more
+        are split by rows between the calling thread and one worker (rows are
+        independent: the same bits).
 
     Notes
     -----
@@ -552,12 +558,28 @@ class EvidenceMap:
             )
             for r in regions
         ]
+
         # 3-6 on every cell as if no score were positive (S_f = 1 - keep per cell) ...
-        fast.fuse_infer_negative(
-            self._m_t, self._m_f, self._posterior, None, self._keep, self._observed,
-            self.likelihood is Likelihood.PIGNISTIC, self._p_obs, self._free_energy,
-            box.i0, box.i1, box.j0, box.j1, self._lone_cell, self._last_seen, self.tick + 1,
-        )  # fmt: skip
+        def fuse_rows(i0: int, i1: int) -> tuple[object, ...]:
+            return (
+                self._m_t, self._m_f, self._posterior, None, self._keep, self._observed,
+                self.likelihood is Likelihood.PIGNISTIC, self._p_obs, self._free_energy,
+                i0, i1, box.j0, box.j1, self._lone_cell, self._last_seen, self.tick + 1,
+            )  # fmt: skip
+
+        # Rows are independent, so with a worker thread (and a core free of late) the
+        # rows are split between it and this thread: the same bits, in about half the time.
+        if self._pool is not None and self._inline_left == 0 and box.shape[0] >= _SPLIT_ROWS:
+            mid = (box.i0 + box.i1) // 2
+            started = threading.Event()
+            job = self._pool.submit(_fuse_band, fast, started, fuse_rows(mid, box.i1))
+            fast.fuse_infer_negative(*fuse_rows(box.i0, mid))
+            if not started.is_set():
+                self.late_handovers += 1  # the worker waited for a core: the machine is busy
+                self._inline_left = _INLINE_AFTER_LATE
+            job.result()
+        else:
+            fast.fuse_infer_negative(*fuse_rows(box.i0, box.i1))
         # ... then redo the few cells near detections with the general equations.
         for region, mt0, mf0, prior0 in saved:
             self._general_region(region, mt0, mf0, prior0, observations)
@@ -658,3 +680,9 @@ def _diffuse_band(fast: ModuleType, started: threading.Event, args: tuple[object
     """Worker-thread body: signal that it runs, then one GIL-free kernel call."""
     started.set()
     fast.diffuse(*args)
+
+
+def _fuse_band(fast: ModuleType, started: threading.Event, args: tuple[object, ...]) -> None:
+    """Worker-thread body: signal that it runs, then fuse one band of rows (GIL-free)."""
+    started.set()
+    fast.fuse_infer_negative(*args)
