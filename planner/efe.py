@@ -188,7 +188,7 @@ from typing import Any
 
 import numpy as np
 
-from models.grid import Grid
+from models.grid import Grid, Window
 from planner._headings import Headings
 from planner.evidence_map import MapView
 from planner.protocol import AgentView, PlannerView
@@ -597,9 +597,25 @@ class EfePlanner:
         if self._evidence is None:
             raise RuntimeError("EfePlanner: no view yet (call plan() or observe())")
         position_xy = np.asarray(position_xy, dtype=float)
-        if self.compiled:
-            return self._expected_free_energy_compiled(position_xy, radius_m, step_m, others_xy)
-        return self._expected_free_energy_numpy(position_xy, radius_m, step_m, others_xy)
+        grid = self._evidence.grid
+        nadirs = grid.clip_xy(position_xy + self.policies(step_m))
+        reach = float(self._fractions.max()) * step_m
+        win = grid.window(position_xy, reach + radius_m)
+        if win.is_empty:
+            epistemic = np.zeros(len(self._directions))
+            pragmatic = np.zeros(len(self._directions))
+            return -(epistemic + pragmatic), epistemic, pragmatic
+        memory = self.memory_for(radius_m)
+        now = self._tick + 1  # the tick of the policy's observation
+        others = self._near_mates(others_xy, position_xy, radius_m, reach)
+        one_step = self._one_step_compiled if self.compiled else self._one_step_numpy
+        epistemic, pragmatic = one_step(nadirs, win, radius_m, memory, now, others)
+        g = -(epistemic + pragmatic)
+        if self.options.horizon_weight > 0:
+            g = g - self.options.horizon_weight * self.future_value(
+                nadirs, radius_m, position_xy, memory, now
+            )
+        return g, epistemic, pragmatic
 
     def _near_mates(
         self, others_xy: np.ndarray | None, position_xy: np.ndarray, radius_m: float, reach: float
@@ -630,32 +646,28 @@ class EfePlanner:
             table = self._per_view[key] = retention(np.arange(now + 1), memory)
         return table
 
-    def _expected_free_energy_compiled(
+    def _one_step_compiled(
         self,
-        position_xy: np.ndarray,
+        nadirs: np.ndarray,
+        win: Window,
         radius_m: float,
-        step_m: float,
-        others_xy: np.ndarray | None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`expected_free_energy` by the kernels of :mod:`planner._efe_kernels`."""
+        memory: float,
+        now: int,
+        others: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The epistemic and pragmatic terms of :meth:`expected_free_energy` by the
+        kernels of :mod:`planner._efe_kernels`, shape (P,) each [nats]."""
         kernels = _kernels()
         evidence = self._evidence
         assert evidence is not None
         grid = evidence.grid
-        nadirs = grid.clip_xy(position_xy + self.policies(step_m))
-        reach = float(self._fractions.max()) * step_m
-        win = grid.window(position_xy, reach + radius_m)
         n_pol = len(self._directions)
         epistemic = np.zeros(n_pol)
         pragmatic = np.zeros(n_pol)
-        if win.is_empty:
-            return -(epistemic + pragmatic), epistemic, pragmatic
-        memory = self.memory_for(radius_m)
-        now = self._tick + 1
         nx = np.ascontiguousarray(nadirs[:, 0])
         ny = np.ascontiguousarray(nadirs[:, 1])
         alpha = self._alpha_table(now, memory)
-        mates = np.ascontiguousarray(self._near_mates(others_xy, position_xy, radius_m, reach))
+        mates = np.ascontiguousarray(others)
         spacing, kvec, _, _ = self._lattice_geometry(radius_m)
         # with every cell fully visible (no occluder declared, none hidden yet) v = 1
         # changes nothing, and the kernels skip reading it
@@ -676,35 +688,25 @@ class EfePlanner:
                 mates, cells, int(k0), int(k1), win.j0, win.j1, pragmatic,
             )  # fmt: skip
             pragmatic *= self.options.target_preference
-        g = -(epistemic + pragmatic)
-        if self.options.horizon_weight > 0:
-            g = g - self.options.horizon_weight * self._future_value_compiled(
-                nx, ny, radius_m, position_xy, now
-            )
-        return g, epistemic, pragmatic
+        return epistemic, pragmatic
 
-    def _expected_free_energy_numpy(
+    def _one_step_numpy(
         self,
-        position_xy: np.ndarray,
+        nadirs: np.ndarray,
+        win: Window,
         radius_m: float,
-        step_m: float,
-        others_xy: np.ndarray | None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`expected_free_energy` in plain numpy: the statement of the equations
-        and the compiled kernels' oracle."""
+        memory: float,
+        now: int,
+        others: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The epistemic and pragmatic terms of :meth:`expected_free_energy` in plain
+        numpy, shape (P,) each [nats]: the statement of the equations and the compiled
+        kernels' oracle."""
         evidence = self._evidence
         assert evidence is not None
         grid = evidence.grid
-        nadirs = grid.clip_xy(position_xy + self.policies(step_m))
-        reach = float(self._fractions.max()) * step_m
-        win = grid.window(position_xy, reach + radius_m)
         n_pol = len(self._directions)
-        epistemic = np.zeros(n_pol)
         pragmatic = np.zeros(n_pol)
-        if win.is_empty:
-            return -(epistemic + pragmatic), epistemic, pragmatic
-        memory = self.memory_for(radius_m)
-        now = self._tick + 1  # the tick of the policy's observation
         inv = 1.0 / (2.0 * radius_m * radius_m)
         r2 = radius_m * radius_m
         # the footprint sampled on a lattice centred on each nadir, so that every policy
@@ -733,8 +735,6 @@ class EfePlanner:
         alpha = retention(now - np.take(evidence.last_seen.ravel(), flat), memory)
         m_diff = np.take(evidence.m_t.ravel(), flat) - np.take(evidence.m_f.ravel(), flat)
         p = 0.5 * (1.0 + alpha * m_diff)
-        # team-mates whose footprints can overlap this agent's
-        others = self._near_mates(others_xy, position_xy, radius_m, reach)
 
         def team_miss(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
             """``prod (1 - v w_o)`` of the team-mates at points ``(x, y)`` of visibility
@@ -773,12 +773,7 @@ class EfePlanner:
                 if len(others):
                     mt = mt * team_miss(cx, cy, v_cells)
                 pragmatic = self.options.target_preference * (we * mt[None, :]).sum(axis=1)
-        g = -(epistemic + pragmatic)
-        if self.options.horizon_weight > 0:
-            g = g - self.options.horizon_weight * self._future_value_numpy(
-                nadirs, radius_m, position_xy, now
-            )
-        return g, epistemic, pragmatic
+        return epistemic, pragmatic
 
     def _value_field(self, radius_m: float, now: int) -> tuple[np.ndarray, np.ndarray]:
         """Candidate far goals on a coarse lattice: centres ``(m, 2)`` [m] and the value of
