@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
+from scenarios import trio
 
 import uavsim.envs
 from models.grid import Grid
@@ -32,47 +33,9 @@ from uavsim.envs.observations import (
 )
 from uavsim.errors import ConfigError
 from uavsim.output.run_folder import write_ticks
-from uavsim.scenario import load_scenario, parse_scenario
+from uavsim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
-
-TRIO = """
-name = "trio"
-seed = 5
-[map]
-width_m = 120.0
-height_m = 80.0
-cell_m = 2.0
-[timing]
-duration_s = 4.0
-planner_hz = 5.0
-[planner]
-name = "efe"
-min_separation_m = 15.0
-[[agents]]
-name = "a"
-start_xy = [20.0, 20.0]
-altitude_m = 30.0
-waypoints = [[40.0, 40.0]]
-[[agents]]
-name = "b"
-start_xy = [60.0, 60.0]
-altitude_m = 30.0
-[[agents]]
-name = "c"
-start_xy = [100.0, 20.0]
-altitude_m = 30.0
-[[targets]]
-start_xy = [40.0, 50.0]
-[[targets]]
-start_xy = [90.0, 30.0]
-velocity_xy = [-1.0, 0.5]
-"""
-
-
-def trio(**settings: Any):
-    scenario = parse_scenario(TRIO)
-    return scenario.with_settings(settings) if settings else scenario
 
 
 def short_quick(duration_s: float = 4.0, **settings: Any):

@@ -6,48 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scenarios
 
 from planner.efe import EfePlanner
 from planner.routing import PreprogrammedRoutes, team_view, team_waypoints
 from uavsim.mission.loop import Mission
-from uavsim.scenario import load_scenario, parse_scenario
-
-TRIO = """
-name = "trio"
-seed = 5
-[map]
-width_m = 120.0
-height_m = 80.0
-cell_m = 2.0
-[timing]
-duration_s = 6.0
-planner_hz = 5.0
-[planner]
-name = "efe"
-min_separation_m = 15.0
-[[agents]]
-name = "a"
-start_xy = [20.0, 20.0]
-altitude_m = 30.0
-waypoints = [[40.0, 40.0]]
-[[agents]]
-name = "b"
-start_xy = [60.0, 60.0]
-altitude_m = 30.0
-[[agents]]
-name = "c"
-start_xy = [100.0, 20.0]
-altitude_m = 30.0
-[[targets]]
-start_xy = [40.0, 50.0]
-[[targets]]
-start_xy = [90.0, 30.0]
-velocity_xy = [-1.0, 0.5]
-"""
+from uavsim.scenario import load_scenario
 
 
 def trio():
-    return parse_scenario(TRIO)
+    return scenarios.trio(duration_s=6.0)
 
 
 class Recording:
