@@ -51,7 +51,13 @@ from uavsim.mission.loop import Mission, TickRecord
 from uavsim.mission.metrics import LOST_ALTITUDE_ERROR_M, off_map
 from uavsim.scenario.spec import Scenario
 
-__all__ = ["PolicyPlanner", "ReconCore", "resolve_scenario"]
+__all__ = [
+    "PolicyPlanner",
+    "ReconCore",
+    "check_render_mode",
+    "observation_params",
+    "resolve_scenario",
+]
 
 
 class PolicyPlanner:
@@ -76,6 +82,23 @@ def resolve_scenario(scenario: Scenario | str | Path) -> Scenario:
     from uavsim.scenario import load_scenario
 
     return load_scenario(scenario)
+
+
+def check_render_mode(render_mode: str | None, modes: Sequence[str]) -> None:
+    """Raise :class:`ConfigError` unless ``render_mode`` is ``None`` or one of ``modes``."""
+    if render_mode is not None and render_mode not in modes:
+        raise ConfigError(
+            f"render_mode: must be one of {', '.join(modes)} or None, got {render_mode!r}"
+        )
+
+
+def observation_params(size_px: int, window_m: float | None, dtype: str) -> ObservationParams:
+    """:class:`ObservationParams` from an environment's arguments, a bad one a
+    :class:`ConfigError` naming it."""
+    try:
+        return ObservationParams(size_px=size_px, window_m=window_m, dtype=dtype)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def _efe_options(scenario: Scenario, given: EfeOptions | Mapping[str, Any] | None) -> EfeOptions:

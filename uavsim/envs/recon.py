@@ -36,8 +36,8 @@ from gymnasium import spaces
 from planner.efe import EfeOptions
 from planner.protocol import Planner, PlannerView
 from uavsim.envs.actions import DiscreteMoves
-from uavsim.envs.core import ReconCore, resolve_scenario
-from uavsim.envs.observations import STATE_FIELDS, ObservationParams
+from uavsim.envs.core import ReconCore, check_render_mode, observation_params, resolve_scenario
+from uavsim.envs.observations import STATE_FIELDS
 from uavsim.errors import ConfigError
 from uavsim.mission.loop import Mission
 from uavsim.scenario.spec import Scenario
@@ -137,17 +137,10 @@ class ReconEnv(gym.Env[dict[str, np.ndarray], Any]):
         render_mode: str | None = None,
         threads: int = 1,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"render_mode: must be one of {', '.join(self.metadata['render_modes'])} "
-                f"or None, got {render_mode!r}"
-            )
+        check_render_mode(render_mode, self.metadata["render_modes"])
         resolved = resolve_scenario(scenario)
         self.agent = agent_index(resolved, agent)
-        try:
-            params = ObservationParams(size_px=obs_size, window_m=window_m, dtype=obs_dtype)
-        except ValueError as exc:
-            raise ConfigError(str(exc)) from None
+        params = observation_params(obs_size, window_m, obs_dtype)
         self.core = ReconCore(
             resolved,
             [self.agent],

@@ -32,10 +32,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from planner.efe import EfeOptions
-from uavsim.envs.core import ReconCore, resolve_scenario
-from uavsim.envs.observations import ObservationParams
+from uavsim.envs.core import ReconCore, check_render_mode, observation_params, resolve_scenario
 from uavsim.envs.recon import observation_space
-from uavsim.errors import ConfigError
 from uavsim.mission.loop import Mission
 from uavsim.scenario.spec import Scenario
 
@@ -78,16 +76,9 @@ class ReconParallelEnv(ParallelEnv[str, dict[str, np.ndarray], Any]):
         render_mode: str | None = None,
         threads: int = 1,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"render_mode: must be one of {', '.join(self.metadata['render_modes'])} "
-                f"or None, got {render_mode!r}"
-            )
+        check_render_mode(render_mode, self.metadata["render_modes"])
         resolved = resolve_scenario(scenario)
-        try:
-            params = ObservationParams(size_px=obs_size, window_m=window_m, dtype=obs_dtype)
-        except ValueError as exc:
-            raise ConfigError(str(exc)) from None
+        params = observation_params(obs_size, window_m, obs_dtype)
         n = len(resolved.agents)
         self.core = ReconCore(
             resolved,
