@@ -521,14 +521,7 @@ def robust_limits(
     lo_pct, hi_pct = (float(p) for p in percentiles)
     if not 0.0 <= lo_pct < hi_pct <= 100.0:
         raise ValueError(f"percentiles: need 0 <= low < high <= 100, got {percentiles!r}")
-    data = np.asarray(values, dtype=np.float64)
-    ok = np.isfinite(data)
-    if mask is not None:
-        m = np.asarray(mask, dtype=bool)
-        if m.shape != data.shape:
-            raise ValueError(f"mask: shape {m.shape} differs from the field's {data.shape}")
-        ok &= m
-    cells = data[ok]
+    cells = _finite_cells(values, mask)
     if cells.size == 0:
         return 0.0, 1.0
     lo, hi = (float(v) for v in np.percentile(cells, [lo_pct, hi_pct]))
@@ -571,6 +564,23 @@ def log_limits(
         raise ValueError(f"decades: must be > 0, got {decades!r}")
     if not 0.0 < upper_percentile <= 100.0:
         raise ValueError(f"upper_percentile: must lie in (0, 100], got {upper_percentile!r}")
+    cells = _finite_cells(values, mask)
+    if cells.size == 0 or not np.any(cells > 0):
+        return 10.0**-decades, 1.0
+    vmax = float(np.percentile(cells, upper_percentile))
+    if not vmax > 0:  # most cells are <= 0: fall back to the largest positive value
+        vmax = float(cells.max())
+    return vmax * 10.0**-decades, vmax
+
+
+def _finite_cells(values: ArrayLike, mask: ArrayLike | None) -> np.ndarray:
+    """The finite cells of a field, those of ``mask`` only when given, 1-D float64.
+
+    Raises
+    ------
+    ValueError
+        A ``mask`` of another shape than the field.
+    """
     data = np.asarray(values, dtype=np.float64)
     ok = np.isfinite(data)
     if mask is not None:
@@ -578,13 +588,7 @@ def log_limits(
         if m.shape != data.shape:
             raise ValueError(f"mask: shape {m.shape} differs from the field's {data.shape}")
         ok &= m
-    cells = data[ok]
-    if cells.size == 0 or not np.any(cells > 0):
-        return 10.0**-decades, 1.0
-    vmax = float(np.percentile(cells, upper_percentile))
-    if not vmax > 0:  # most cells are <= 0: fall back to the largest positive value
-        vmax = float(cells.max())
-    return vmax * 10.0**-decades, vmax
+    return data[ok]
 
 
 def _widen(lo: float, hi: float) -> tuple[float, float]:
@@ -636,14 +640,12 @@ def wide_decades(values: ArrayLike, mask: ArrayLike | None = None) -> float:
     least :data:`LOG_DECADES`): for fields such as the posterior, which repeated
     negative observations drive down by hundreds of decades, so that a fixed six decades
     would paint most of the map in the floor's colour."""
-    data = np.asarray(values, dtype=np.float64)
-    ok = np.isfinite(data) & (data > 0)
-    if mask is not None:
-        ok &= np.asarray(mask, dtype=bool)
-    if not ok.any():
+    cells = _finite_cells(values, mask)
+    positive = cells[cells > 0]
+    if positive.size == 0:
         return LOG_DECADES
-    top = float(data[ok].max())
-    low = float(np.percentile(data[ok], WIDE_FLOOR_PERCENTILE))
+    top = float(positive.max())
+    low = float(np.percentile(positive, WIDE_FLOOR_PERCENTILE))
     return max(LOG_DECADES, float(np.ceil(np.log10(top / low))))
 
 
