@@ -192,6 +192,7 @@ from models.grid import Grid, Window
 from planner._headings import Headings
 from planner.evidence_map import MapView
 from planner.protocol import AgentView, PlannerView
+from planner.stencil import disc_sum
 
 __all__ = ["EfeOptions", "EfePlanner", "binary_entropy", "information_gain", "retention"]
 
@@ -803,16 +804,8 @@ class EfePlanner:
         value = value * float(stride * stride)
         if self.options.occlusion:
             value = value * self._visibility[sub]
-        # the value a footprint centred on each sample would see (shifted adds of the disc)
-        padded = np.pad(value, reach)
-        disc = np.zeros_like(value)
-        for di in range(-reach, reach + 1):
-            for dj in range(-reach, reach + 1):
-                if di * di + dj * dj <= reach * reach:
-                    disc += padded[
-                        reach + di : reach + di + value.shape[0],
-                        reach + dj : reach + dj + value.shape[1],
-                    ]
+        # the value a footprint centred on each sample would see
+        disc = disc_sum(value, reach)
         gx, gy = np.meshgrid((cols + 0.5) * grid.cell_m, (rows + 0.5) * grid.cell_m)
         out = (np.column_stack([gx.ravel(), gy.ravel()]), disc.ravel())
         self._per_view[key] = out

@@ -46,6 +46,7 @@ import numpy as np
 from models.grid import Grid
 from planner.baselines import _assign, carrot, tile_map
 from planner.protocol import AgentView, PlannerView
+from planner.stencil import disc_sum
 
 __all__ = [
     "CyclicPatrolPlanner",
@@ -352,17 +353,8 @@ class FrontierPlanner:
         age = view.tick - last
         memory_ticks = self.options.memory_s * view.rate_hz
         value = np.where(seen, 1.0 - np.exp(-age / memory_ticks), 1.0)
-        # sum of the samples within the disc around each sample (shifted adds)
-        reach = int(radius_m // (stride * grid.cell_m))
-        padded = np.pad(value, reach)
-        total = np.zeros_like(value)
-        for di in range(-reach, reach + 1):
-            for dj in range(-reach, reach + 1):
-                if di * di + dj * dj <= reach * reach:
-                    total += padded[
-                        reach + di : reach + di + value.shape[0],
-                        reach + dj : reach + dj + value.shape[1],
-                    ]
+        # sum of the samples within the disc around each sample
+        total = disc_sum(value, int(radius_m // (stride * grid.cell_m)))
         gx, gy = np.meshgrid((cols + 0.5) * grid.cell_m, (rows + 0.5) * grid.cell_m)
         goals = np.column_stack([gx.ravel(), gy.ravel()])
         return goals, (total * stride * stride).ravel()

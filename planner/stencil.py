@@ -135,3 +135,28 @@ def get_stencil(shape: tuple[int, int], topology: str) -> Stencil:
         ring_valid=valid,
         ring_weight=weight,
     )
+
+
+def disc_sum(values: np.ndarray, reach: int) -> np.ndarray:
+    """Sum of ``values`` over the disc of radius ``reach`` samples around every sample.
+
+    Parameters
+    ----------
+    values : ndarray, shape (h, w)
+        A field on a lattice (samples beyond its edge count as 0).
+    reach : int
+        Disc radius in samples, >= 0: offsets ``(di, dj)`` with ``di^2 + dj^2 <= reach^2``.
+
+    Returns
+    -------
+    ndarray, shape (h, w)
+        The sums, added offset by offset in row order (shifted slices of the padded field).
+    """
+    padded = np.pad(values, reach)
+    total = np.zeros_like(values)
+    h, w = values.shape
+    for di in range(-reach, reach + 1):
+        for dj in range(-reach, reach + 1):
+            if di * di + dj * dj <= reach * reach:
+                total += padded[reach + di : reach + di + h, reach + dj : reach + dj + w]
+    return total

@@ -96,3 +96,18 @@ def test_patrol_planners_are_registered_with_options() -> None:
         make_planner("partition", {"spacing_factor": 0.0})
     with pytest.raises(ValueError, match="memory_s"):
         make_planner("frontier", {"memory_s": -1.0})
+
+
+def test_disc_sum_counts_the_lattice_points_of_the_disc() -> None:
+    from planner.stencil import disc_sum
+
+    ones = np.ones((9, 11))
+    total = disc_sum(ones, 2)
+    assert total[4, 5] == 13.0  # (0,0), 4 x (0,+-1), 4 x (0,+-2), 4 x (+-1,+-1)
+    assert total[0, 0] == 6.0  # a corner sees (0,0), (0,1), (0,2), (1,0), (2,0), (1,1)
+    delta = np.zeros((9, 11))
+    delta[4, 5] = 1.0
+    spread = disc_sum(delta, 2)  # a disc of ones around the delta, zero elsewhere
+    ii, jj = np.nonzero(spread)
+    assert np.all((ii - 4) ** 2 + (jj - 5) ** 2 <= 4) and spread.sum() == 13.0
+    np.testing.assert_array_equal(disc_sum(delta, 0), delta)
