@@ -10,16 +10,39 @@ from __future__ import annotations
 
 import contextlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_save_figure", "atomic_write_bytes", "atomic_write_text", "temp_path"]
+__all__ = [
+    "atomic_path",
+    "atomic_save_figure",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "temp_path",
+]
 
 
 def temp_path(final: Path) -> Path:
     # A plain name (not mkstemp) so the file gets the usual umask permissions; a dot
     # prefix and a .tmp suffix so it never passes for the finished file.
     return final.with_name(f".{final.name}.tmp")
+
+
+@contextlib.contextmanager
+def atomic_path(final: Path) -> Iterator[Path]:
+    """A temporary path next to ``final`` for a writer that needs a path (an encoder);
+    fsynced and renamed to ``final`` when the block succeeds, removed when it fails."""
+    tmp = temp_path(final)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

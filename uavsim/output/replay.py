@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +33,7 @@ from matplotlib.patches import Circle, Patch, Rectangle
 from numpy.typing import NDArray
 
 from uavsim.errors import UavsimError
-from uavsim.output.atomic import atomic_write_bytes
+from uavsim.output.atomic import atomic_path, atomic_write_bytes
 from uavsim.output.figures import (
     DEFAULT_STYLE,
     LOG_DECADES,
@@ -339,25 +338,6 @@ class FrameRenderer:
 # ---------------------------------------------------------------------------------------
 
 
-def _temp_name(final: Path) -> Path:
-    return final.with_name(f".{final.name}.tmp")
-
-
-@contextlib.contextmanager
-def _atomic_file(final: Path) -> Iterator[Path]:
-    """A temporary path next to ``final``, renamed to it when the block succeeds."""
-    tmp = _temp_name(final)
-    try:
-        yield tmp
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, final)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-
-
 def _palette(samples: Sequence[NDArray[np.uint8]], cmap_colors: NDArray[np.uint8]) -> Any:
     """A 256-colour Pillow palette image, all entries distinct.
 
@@ -484,7 +464,7 @@ def _encode(
     finals = {fmt: folder / f"{REPLAY_STEM}.{fmt}" for fmt in fmts}
     written: dict[str, Path] = {}
     with contextlib.ExitStack() as stack:
-        tmp = {fmt: stack.enter_context(_atomic_file(finals[fmt])) for fmt in fmts}
+        tmp = {fmt: stack.enter_context(atomic_path(finals[fmt])) for fmt in fmts}
         palette = None
         indexed: list[NDArray[np.uint8]] = []
         if "gif" in fmts:
