@@ -8,13 +8,23 @@ import pytest
 
 from uavsim.cli import main
 from uavsim.errors import ConfigError
-from uavsim.experiments.bench_env import CASES, TRAINING, make_case, profile_case, run_env_bench
+from uavsim.experiments.bench_env import (
+    CASES,
+    TRAINING,
+    EnvBenchResult,
+    make_case,
+    profile_case,
+    run_env_bench,
+    speedups,
+)
+from uavsim.experiments.env_cases import INDEPENDENT, SPEEDUPS
 
 
 def test_the_cases_are_the_full_stack_and_the_training_configuration() -> None:
     # both environments on the full PyBullet stack, the single-agent one on point masses
     # too, and every training configuration (lanes x workers) on point masses
-    assert {row for row in CASES.values() if row[0] != "TrainingLanes"} == {
+    lanes = ("TrainingLanes", "IndependentLanes")
+    assert {row for row in CASES.values() if row[0] not in lanes} == {
         ("ReconEnv", "paper", "pybullet"),
         ("ReconEnv", "paper", "kinematic"),
         ("ReconParallelEnv", "paper-swarm", "pybullet"),
@@ -24,6 +34,15 @@ def test_the_cases_are_the_full_stack_and_the_training_configuration() -> None:
     assert all(CASES[name][2] == "kinematic" and "@" in CASES[name][1] for name in training)
     # no two training cases alike (scenario, lanes, workers)
     assert len({(CASES[name][1], TRAINING[name]) for name in training}) == len(training)
+    # the references fly the 2-worker case's mission, one worker's share of its lanes
+    references = {name for name, row in CASES.items() if row[0] == "IndependentLanes"}
+    assert references == set(INDEPENDENT)
+    lanes_2w, workers_2w = TRAINING["train-kinematic-2workers"]
+    for name in references:
+        assert CASES[name][1:] == CASES["train-kinematic-2workers"][1:]
+        assert INDEPENDENT[name][0] == lanes_2w // workers_2w
+    assert sorted(p for _, p in INDEPENDENT.values()) == [1, 2]
+    assert all(fast in CASES and slow in CASES for fast, slow in SPEEDUPS.values())
     env = make_case("recon-kinematic")
     assert env.scenario.name == "paper" and env.core.mission.dynamics == "kinematic"
     env.close()
@@ -92,3 +111,28 @@ def test_the_training_cases_count_lane_ticks_and_profile_in_process() -> None:
     assert parts["observation"] > 0
     (workers,) = run_env_bench(["train-kinematic-2workers"], steps=5, repeats=1)
     assert workers.steps == 5 * 64 and workers.breakdown_ms == {}  # 64 lanes a step
+
+
+def test_the_independent_reference_counts_every_process_lane_ticks() -> None:
+    one, two = run_env_bench(
+        ["train-kinematic-1independent", "train-kinematic-2independent"], steps=4, repeats=1
+    )
+    assert one.steps == 4 * 32 and two.steps == 4 * 64  # 32 lanes in each process
+    assert one.steps_per_s > 0 and two.steps_per_s > 0
+    assert one.breakdown_ms == {} and two.breakdown_ms == {}  # timed in other processes
+
+
+def _result(case: str, rate: float) -> EnvBenchResult:
+    return EnvBenchResult(case, 1, rate, (rate,), rate, 1e3 / rate)
+
+
+def test_speedups_divide_the_faster_case_by_the_slower_when_both_ran() -> None:
+    results = [
+        _result("train-kinematic-1worker", 4000.0),
+        _result("train-kinematic-2workers", 6000.0),
+        _result("train-kinematic-1independent", 5000.0),
+    ]
+    # 6000 / 4000; the ceiling's second case did not run, so it is not reported
+    assert speedups(results) == {"2 workers over 1": 1.5}
+    results.append(_result("train-kinematic-2independent", 9000.0))
+    assert speedups(results)["the machine's 2 processes over 1 (the ceiling)"] == 1.8

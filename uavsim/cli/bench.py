@@ -250,7 +250,7 @@ def _env_parser(parser: argparse.ArgumentParser) -> None:
 
 def _run_env(args: argparse.Namespace) -> int:
     """Run the environment benchmark and print steps per second and where time goes."""
-    from uavsim.experiments.bench_env import machine, run_env_bench
+    from uavsim.experiments.bench_env import machine, run_env_bench, speedups
 
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     results = run_env_bench(
@@ -263,7 +263,12 @@ def _run_env(args: argparse.Namespace) -> int:
     if args.json:
         print(
             json.dumps(
-                {"machine": machine(), "cases": [r.as_dict() for r in results]}, sort_keys=True
+                {
+                    "machine": machine(),
+                    "cases": [r.as_dict() for r in results],
+                    "speedups": speedups(results),
+                },
+                sort_keys=True,
             )
         )
         return 0
@@ -278,6 +283,8 @@ def _run_env(args: argparse.Namespace) -> int:
         if r.breakdown_ms:
             parts = "  ".join(f"{k} {v:.2f}" for k, v in r.breakdown_ms.items())
             print(f"  {'':16s} ms/step: {parts}")
+    for name, ratio in speedups(results).items():
+        print(f"  speed-up, {name}: {ratio:.2f}x")
     return 0
 
 

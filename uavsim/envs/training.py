@@ -43,6 +43,7 @@ from __future__ import annotations
 import contextlib
 import math
 import multiprocessing
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -63,7 +64,15 @@ from uavsim.planner.policy_obs import (
 )
 from uavsim.scenario.spec import Scenario
 
-__all__ = ["LaneStep", "Lanes", "TrainingConfig", "TrainingMission", "WorkerLanes", "moves"]
+__all__ = [
+    "LaneStep",
+    "Lanes",
+    "TrainingConfig",
+    "TrainingMission",
+    "WorkerLanes",
+    "moves",
+    "stop_workers",
+]
 
 
 @dataclass(frozen=True)
@@ -349,12 +358,29 @@ class Lanes:
         """Nothing to release (the interface of :class:`WorkerLanes`)."""
 
 
+#: How long a worker polls its pipe before it blocks on it [s]. The next tick's actions
+#: come back within a millisecond or two (the parent gathers the other workers' replies
+#: and runs the policy), and a worker that sleeps in between wakes slowly on a virtual
+#: machine: with this, ``train-kinematic-2workers`` ran 8 500-11 300 lane-ticks per
+#: second against 7 900-9 300 blocking at once (6 rounds, each pair in a row); a worker
+#: left waiting longer (the PPO update) blocks and takes no CPU.
+POLL_BEFORE_BLOCK_S = 0.002
+
+
+def _next_command(pipe: Any) -> Any:
+    """The parent's next message: polled for :data:`POLL_BEFORE_BLOCK_S`, then waited for."""
+    deadline = time.perf_counter() + POLL_BEFORE_BLOCK_S
+    while not pipe.poll(0.0) and time.perf_counter() < deadline:
+        pass
+    return pipe.recv()
+
+
 def _worker(pipe: Any, lanes: Sequence[Sequence[Scenario]], config: TrainingConfig) -> None:
     """A worker process: its own lanes, stepped on the parent's word."""
     own = Lanes(lanes, config)
     pipe.send((own.n_slots, own.obs_size))
     while True:
-        command, payload = pipe.recv()
+        command, payload = _next_command(pipe)
         if command == "step":
             pipe.send(own.step(payload))
         elif command == "reset":
@@ -430,11 +456,17 @@ class WorkerLanes:
 
     def close(self) -> None:
         """Stop the workers; idempotent."""
-        for pipe in self._pipes:
-            with contextlib.suppress(BrokenPipeError, OSError):  # a worker already gone
-                pipe.send(("close", None))
-        for proc in self._procs:
-            proc.join(timeout=5)
-            if proc.is_alive():
-                proc.terminate()
+        stop_workers(self._pipes, self._procs)
         self._pipes, self._procs = [], []
+
+
+def stop_workers(pipes: Sequence[Any], procs: Sequence[Any]) -> None:
+    """Ask each worker to stop (the message ``("close", None)`` on its pipe), wait up to
+    5 s for each, and end those still running."""
+    for pipe in pipes:
+        with contextlib.suppress(BrokenPipeError, OSError):  # a worker already gone
+            pipe.send(("close", None))
+    for proc in procs:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.terminate()

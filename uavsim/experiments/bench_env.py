@@ -23,6 +23,12 @@ seeded random discrete actions; the full-stack ones with the ``"efe"`` reward an
     is one tick of one lane, so the second over the first is the speed-up of a second
     worker (64 lanes, so that a message to a worker carries milliseconds of work: with
     eight, the pipe's round trips cost as much as the ticks).
+``train-kinematic-1independent``, ``train-kinematic-2independent``
+    The reference of that speed-up, timed in the same run: 32 lanes (one worker's
+    share) stepped in one process alone, and in each of two processes at once, with no
+    worker protocol (:mod:`uavsim.experiments.lanes_reference`); the second over the
+    first is what this machine gives a second process at the time, the ceiling of the
+    workers' speed-up. Both speed-ups are reported (:data:`SPEEDUPS`, :func:`speedups`).
 
 A run times ``steps`` environment steps after the reset (the reset itself, which builds
 the PyBullet world, is left out) and reports steps per second of wall-clock time and of
@@ -54,10 +60,18 @@ from uavsim.errors import ConfigError
 from uavsim.experiments.stats import spread
 from uavsim.mission import loop as mission_loop
 
-__all__ = ["CASES", "EnvBenchResult", "make_case", "profile_case", "run_env_bench", "time_case"]
+__all__ = [
+    "CASES",
+    "EnvBenchResult",
+    "make_case",
+    "profile_case",
+    "run_env_bench",
+    "speedups",
+    "time_case",
+]
 
 #: case name -> (environment class name, scenario, dynamics)
-from uavsim.experiments.env_cases import CASES, TRAINING
+from uavsim.experiments.env_cases import CASES, INDEPENDENT, SPEEDUPS, TRAINING
 
 
 @dataclass(frozen=True)
@@ -133,6 +147,11 @@ def make_case(case: str, **overrides: Any) -> Any:
     cls_name, scenario, dynamics = CASES[case]
     if case in TRAINING:
         return TrainingCase(case)
+    if case in INDEPENDENT:
+        from uavsim.experiments.lanes_reference import IndependentLanes
+
+        family, seed = scenario.split("@")
+        return IndependentLanes(family, int(seed), *INDEPENDENT[case])
     # the efe reward, as these cases were always measured (the default is now unmonitored)
     kwargs: dict[str, Any] = {"dynamics": dynamics, "reward": "efe", **overrides}
     return getattr(envs, cls_name)(scenario, **kwargs)
@@ -209,6 +228,9 @@ def time_case(case: str, steps: int, seed: int = 1, env: Any = None) -> tuple[fl
     own = env is None
     env = make_case(case) if own else env
     try:
+        if case in INDEPENDENT:  # timed in its processes: the rate of all of them
+            rate = env.rate(min(steps, int(env.max_episode_steps)), seed)
+            return rate, rate
         stepper = _Stepper(env, seed)
         stepper.reset()
         n = min(steps, stepper.episode_steps)
@@ -270,6 +292,8 @@ def profile_case(case: str, steps: int, seed: int = 1) -> dict[str, float]:
     ``reward``, ``info``, and ``other`` (the rest of the step: targets, records, views,
     waypoints, the environment's glue), which with the parts makes ``total``.
     """
+    if case in INDEPENDENT:  # references: their time is spent in other processes
+        return {}
     env = make_case(case)
     if isinstance(env, TrainingCase):
         return _profile_training(env, steps, seed)
@@ -395,6 +419,17 @@ def run_env_bench(
             )
         )
     return results
+
+
+def speedups(results: Sequence[EnvBenchResult]) -> dict[str, float]:
+    """Each speed-up of :data:`SPEEDUPS` whose two cases are among ``results``: the
+    faster case's median steps per second over the slower's [-]."""
+    rates = {r.case: r.steps_per_s for r in results}
+    return {
+        name: round(rates[fast] / rates[slow], 3)
+        for name, (fast, slow) in SPEEDUPS.items()
+        if fast in rates and slow in rates and rates[slow] > 0
+    }
 
 
 def machine() -> str:
