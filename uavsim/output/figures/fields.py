@@ -261,7 +261,9 @@ def plot_field(
         mark_targets(ax, targets_xy, style)
         mark_argmin(ax, argmin_xy, style)
         set_map_axes(ax, extent)
-        ax.set_title(time_title(figure.title, time_s))
+        # at the top of the axes, where matplotlib puts it with nothing drawn above them,
+        # without its search for decorations above the axes at every draw
+        ax.set_title(time_title(figure.title, time_s), y=1.0)
         handles, labels = ax.get_legend_handles_labels()
         if figure.observed_only:
             handles.append(Patch(facecolor=UNOBSERVED_COLOR, edgecolor="0.5", linewidth=0.4))

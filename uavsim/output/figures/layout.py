@@ -8,7 +8,11 @@ are placed by the rules of :func:`lay_out_map` (a map, its colour bar and its le
 and :func:`lay_out_stack` (panels above one another), with the same paddings as the
 constrained layout the figures used before (:data:`PAD_IN` around each axes' content,
 :data:`COLORBAR_GAP` of the map's height above the colour bar). The figure then draws
-without any layout step.
+without any layout step, and without recomputing its ticks: once placed, each axis's
+ticks and labels are fixed where its locator and formatter put them
+(:func:`freeze_ticks`; the figure looks the same, but a draw, which asks an axis for its
+ticks several times to place its label and the title, no longer runs the locator and
+the formatter each time).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colorbar import Colorbar
 from matplotlib.figure import Figure
 from matplotlib.legend import Legend
+from matplotlib.ticker import FixedFormatter, FixedLocator
 
 from uavsim.output.figures.maps import Extent
 
@@ -32,6 +37,7 @@ __all__ = [
     "MAX_HEIGHT_RATIO",
     "PAD_IN",
     "add_colorbar",
+    "freeze_ticks",
     "lay_out_map",
     "lay_out_stack",
     "reach_in",
@@ -75,6 +81,22 @@ def reach_in(ax: Axes, renderer: RendererBase) -> tuple[float, float, float, flo
         tight.x1 / dpi - pos.x1 * width,
         tight.y1 / dpi - pos.y1 * height,
     )
+
+
+def freeze_ticks(ax: Axes) -> None:
+    """Fix ``ax``'s major and minor ticks and their labels where its locators and
+    formatters put them now (for axes whose limits and size no longer change; an axis
+    whose labels carry an offset, such as ``1e3`` at its end, is left as it is)."""
+    for axis in (ax.xaxis, ax.yaxis):
+        majors, minors = axis.get_majorticklocs(), axis.get_minorticklocs()
+        major_labels = axis.get_major_formatter().format_ticks(majors)
+        minor_labels = axis.get_minor_formatter().format_ticks(minors)
+        if axis.get_major_formatter().get_offset():
+            continue  # labels relative to an offset shown apart: left to the formatter
+        axis.set_major_locator(FixedLocator(majors))
+        axis.set_major_formatter(FixedFormatter(major_labels))
+        axis.set_minor_locator(FixedLocator(minors))
+        axis.set_minor_formatter(FixedFormatter(minor_labels))
 
 
 def _place(ax: Axes, x0: float, y0: float, w: float, h: float) -> None:
@@ -180,7 +202,9 @@ def lay_out_map(
     if colorbar is not None:
         bar_top = map_y0 - below - gap * map_h - bar_reach[3]
         _place(colorbar.ax, x0, bar_top - bar_in, map_w, bar_in)
+        freeze_ticks(colorbar.ax)
     ax.set_aspect("equal", adjustable="box")
+    freeze_ticks(ax)
     return height
 
 
@@ -211,3 +235,4 @@ def lay_out_stack(fig: Figure, axes: Sequence[Axes]) -> None:
         top -= PAD_IN + above
         _place(ax, left, top - panel_h, width - left - right, panel_h)
         top -= panel_h + below + PAD_IN
+        freeze_ticks(ax)

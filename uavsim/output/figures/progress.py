@@ -123,7 +123,9 @@ def plot_progress(
             ax.spines[["top", "right"]].set_visible(False)
         axes[2].yaxis.set_major_locator(MaxNLocator(4, integer=True))  # a count of targets
         fig.align_ylabels(axes)
-        axes[0].set_title("Mission progress")
+        # at the top of the axes, where matplotlib puts it with nothing drawn above them,
+        # without its search for decorations above the axes at every draw
+        axes[0].set_title("Mission progress", y=1.0)
         lay_out_stack(fig, axes)
         return save_figure(fig, path, style)
 

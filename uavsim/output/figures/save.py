@@ -14,10 +14,13 @@ from __future__ import annotations
 import io
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from PIL import Image
 
 from uavsim.output.atomic import atomic_write_bytes
 from uavsim.output.figures.style import FORMATS, FigureStyle
@@ -69,10 +72,27 @@ def save_figure(fig: Figure, path: str | Path, style: FigureStyle) -> tuple[Path
     written = []
     for fmt in style.formats:
         buffer = io.BytesIO()
-        fig.savefig(buffer, format=fmt, dpi=style.dpi, **_SAVE_OPTIONS[fmt])
+        if fmt == "png":
+            _write_png(fig, buffer, style.dpi)
+        else:
+            fig.savefig(buffer, format=fmt, dpi=style.dpi, **_SAVE_OPTIONS[fmt])
         final = stem.with_name(f"{stem.name}.{fmt}")
         written.append(atomic_write_bytes(final, buffer.getvalue()))
     return tuple(written)
+
+
+def _write_png(fig: Figure, buffer: io.BytesIO, dpi: float) -> None:
+    """``fig`` drawn at ``dpi`` as a PNG into ``buffer``: as ``savefig`` writes it, but in
+    RGB when every pixel is opaque (as the figures' white background makes them): the
+    same pixels, and a quarter less to encode."""
+    fig.set_dpi(dpi)
+    canvas = cast(FigureCanvasAgg, fig.canvas)  # every figure is on an Agg canvas
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    pixels = rgba[..., :3] if rgba[..., 3].min() == 255 else rgba
+    Image.fromarray(pixels).save(
+        buffer, format="png", dpi=(dpi, dpi), compress_level=PNG_COMPRESS_LEVEL
+    )
 
 
 def styled(style: FigureStyle, draw: Callable[[], tuple[Path, ...]]) -> tuple[Path, ...]:

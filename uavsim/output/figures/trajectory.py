@@ -330,7 +330,9 @@ def plot_trajectory(
                 handles.append(handle)
                 labels.append(label)
         set_map_axes(ax, extent)
-        ax.set_title(time_title("Trajectories", time_s))
+        # at the top of the axes, where matplotlib puts it with nothing drawn above them,
+        # without its search for decorations above the axes at every draw
+        ax.set_title(time_title("Trajectories", time_s), y=1.0)
         legend = None
         if handles:
             legend = fig.legend(handles, labels, loc="outside lower center", ncols=ncols)
