@@ -88,7 +88,7 @@ def freeze_ticks(ax: Axes) -> None:
     formatters put them now (for axes whose limits and size no longer change; an axis
     whose labels carry an offset, such as ``1e3`` at its end, is left as it is)."""
     for axis in (ax.xaxis, ax.yaxis):
-        majors, minors = axis.get_majorticklocs(), axis.get_minorticklocs()
+        majors, minors = axis.get_majorticklocs().tolist(), axis.get_minorticklocs().tolist()
         major_labels = axis.get_major_formatter().format_ticks(majors)
         minor_labels = axis.get_minor_formatter().format_ticks(minors)
         if axis.get_major_formatter().get_offset():
