@@ -13,7 +13,13 @@ from matplotlib.patches import Patch
 
 from uavsim.output.figures import FigureStyle, add_colorbar, lay_out_map, lay_out_stack
 from uavsim.output.figures.canvas import SharedMathCanvas, new_figure
-from uavsim.output.figures.layout import COLORBAR_ASPECT, COLORBAR_GAP, MAX_HEIGHT_RATIO, PAD_IN
+from uavsim.output.figures.layout import (
+    COLORBAR_ASPECT,
+    COLORBAR_GAP,
+    MAX_HEIGHT_RATIO,
+    PAD_IN,
+    freeze_ticks,
+)
 from uavsim.output.figures.maps import new_map_figure, set_map_axes
 
 STYLE = FigureStyle(dpi=100)
@@ -156,3 +162,63 @@ def test_the_shared_mathtext_parser_changes_no_pixel() -> None:
     # one parser for the renderers of every figure and size
     a, b = new_figure(STYLE, 1.0), new_figure(STYLE, 2.0)
     assert a.canvas.get_renderer().mathtext_parser is b.canvas.get_renderer().mathtext_parser
+
+
+def _pixels(fig: Figure) -> np.ndarray:
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+
+def test_fixed_ticks_keep_every_tick_and_label_and_draw_the_same_pixels() -> None:
+    def drawn(freeze: bool) -> tuple[np.ndarray, list[str], np.ndarray]:
+        fig, ax = new_map_figure(STYLE)
+        ax.plot([0.0, 730.0], [0.0, 410.0])
+        set_map_axes(ax, (0.0, 730.0, 0.0, 410.0))
+        ax.set_title("a map", y=1.0)
+        lay_out_map(fig, ax, (0.0, 730.0, 0.0, 410.0))  # fixes the ticks itself
+        if not freeze:  # the locators and formatters of set_map_axes again
+            set_map_axes(ax, (0.0, 730.0, 0.0, 410.0))
+        pixels = _pixels(fig)
+        labels = [t.get_text() for t in ax.xaxis.get_ticklabels()]
+        return ax.get_xticks(), labels, pixels
+
+    ticks, labels, pixels = drawn(freeze=True)
+    ticks_free, labels_free, pixels_free = drawn(freeze=False)
+    np.testing.assert_array_equal(ticks, ticks_free)
+    assert labels == labels_free and labels[:2] == ["0", "200"]  # 6 steps at most over 730 m
+    np.testing.assert_array_equal(pixels, pixels_free)
+
+
+def test_fixed_ticks_are_fixed_tickers_but_an_offset_axis_is_left_alone() -> None:
+    from matplotlib.ticker import FixedFormatter, FixedLocator, ScalarFormatter
+
+    fig = new_figure(STYLE, 2.0)
+    ax = fig.add_axes((0.2, 0.2, 0.7, 0.7))
+    ax.set_xlim(0.0, 10.0)
+    ax.set_ylim(1000.0, 1000.001)  # labelled relative to an offset
+    fig.canvas.draw()
+    freeze_ticks(ax)
+    assert isinstance(ax.xaxis.get_major_locator(), FixedLocator)
+    assert isinstance(ax.xaxis.get_major_formatter(), FixedFormatter)
+    assert isinstance(ax.yaxis.get_major_formatter(), ScalarFormatter)  # its offset kept
+    assert ax.yaxis.get_major_formatter().get_offset() != ""
+
+
+def test_an_opaque_png_is_written_in_rgb_with_the_pixels_of_savefig(tmp_path) -> None:
+    import io
+
+    from PIL import Image
+
+    from uavsim.output.figures.save import save_figure
+
+    fig = new_figure(STYLE, 2.0)
+    ax = fig.add_axes((0.2, 0.2, 0.7, 0.7))
+    ax.plot([0, 1], [0, 1])
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=STYLE.dpi)
+    expected = np.asarray(Image.open(buffer))
+    (path,) = save_figure(fig, tmp_path / "line", STYLE)
+    written = Image.open(path)
+    assert written.mode == "RGB" and expected.shape[2] == 4 and (expected[..., 3] == 255).all()
+    np.testing.assert_array_equal(np.asarray(written), expected[..., :3])
+    assert written.info["dpi"] == pytest.approx((STYLE.dpi, STYLE.dpi), abs=0.01)
