@@ -170,6 +170,32 @@ class Grid:
         i1 = min(self.rows, math.floor((y + radius_m) / c - 0.5) + 1)
         return Window(i0, max(i0, i1), j0, max(j0, j1))
 
+    def bounding_window_of(self, centers_xy: np.ndarray, radius_m: float) -> Window:
+        """The smallest block holding :meth:`window` of every centre, ``radius_m`` [m]
+        around each (the same bounds, computed for all the centres at once; windows
+        that are empty are left out, as :func:`bounding_window` does).
+
+        Parameters
+        ----------
+        centers_xy : ndarray, shape (n, 2)
+            Disc centres [m].
+        radius_m : float
+            Disc radius [m], ``>= 0``.
+        """
+        xy = np.asarray(centers_xy, dtype=float).reshape(-1, 2)
+        c = self.cell_m
+        # window()'s bounds, elementwise (the same floating-point operations)
+        j0 = np.maximum(0, np.ceil((xy[:, 0] - radius_m) / c - 0.5))
+        j1 = np.minimum(self.cols, np.floor((xy[:, 0] + radius_m) / c - 0.5) + 1)
+        i0 = np.maximum(0, np.ceil((xy[:, 1] - radius_m) / c - 0.5))
+        i1 = np.minimum(self.rows, np.floor((xy[:, 1] + radius_m) / c - 0.5) + 1)
+        live = (i1 > i0) & (j1 > j0)
+        if not live.any():
+            return Window(0, 0, 0, 0)
+        return Window(
+            int(i0[live].min()), int(i1[live].max()), int(j0[live].min()), int(j1[live].max())
+        )
+
     def window_offsets(
         self, center_xy: np.ndarray | tuple[float, float], window: Window
     ) -> tuple[np.ndarray, np.ndarray]:

@@ -75,5 +75,11 @@ class TickContext:
         return table
 
     def team(self) -> np.ndarray:
-        """The positions of the team members whose positions are known [m], (n, 2)."""
-        return self.positions[np.all(np.isfinite(self.positions), axis=1)]
+        """The positions of the team members whose positions are known [m], (n, 2)
+        (found once per view: the positions are those of the view)."""
+        team = self.cache.get(("team",))
+        if team is None:
+            team = self.cache[("team",)] = self.positions[
+                np.all(np.isfinite(self.positions), axis=1)
+            ]
+        return team

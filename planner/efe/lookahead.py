@@ -59,7 +59,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavsim.models.grid import bounding_window
 from uavsim.planner.efe.context import TickContext
 from uavsim.planner.efe.footprint import FootprintLattice, one_step
 from uavsim.planner.efe.horizon import future_value
@@ -168,9 +167,10 @@ class Branches:
 
 
 def team_looks(
-    plans: list[np.ndarray | None], skip: int, depth: int, only: bool = False
-) -> np.ndarray:
-    """The team-mates' planned nadirs up to ``depth`` (1-based), shape (m, 2) [m].
+    plans: list[np.ndarray | None], skip: int, depth: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The team-mates' planned nadirs up to ``depth`` (1-based), shape (m, 2), and those
+    at ``depth`` itself, shape (t, 2) [m].
 
     Parameters
     ----------
@@ -180,17 +180,18 @@ def team_looks(
     skip : int
         The planning agent (its own plan is not a team-mate's).
     depth : int
-        Looks at depths ``1 .. depth`` are returned.
-    only : bool
-        Only the looks at ``depth`` itself.
+        Looks at depths ``1 .. depth`` are returned, and apart the looks at ``depth``.
     """
-    looks = []
+    upto, at = [], []
     for j, plan in enumerate(plans):
         if j == skip or plan is None or len(plan) == 0:
             continue
-        upto = plan[: min(depth, len(plan))]
-        looks.append(upto[-1:] if only else upto)
-    return np.concatenate(looks) if looks else np.zeros((0, 2))
+        looks = plan[: min(depth, len(plan))]
+        upto.append(looks)
+        at.append(looks[-1:])
+    if not upto:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    return np.concatenate(upto), np.concatenate(at)
 
 
 def _within(looks: np.ndarray, heres: np.ndarray, distance_m: float) -> np.ndarray:
@@ -262,7 +263,7 @@ def extend(
     # every candidate's own earlier looks: its branch's nadirs so far
     own = np.repeat(branches.nadirs, n_m, axis=0)  # (B K, d - 1, 2)
     # one window and one set of team-mates for all the branches (those that can meet any)
-    win = bounding_window([grid.window(h, reach + radius_m) for h in here])
+    win = grid.bounding_window_of(here, reach + radius_m)
     reachable = 2.0 * radius_m + reach
     mates, mates_now = (_within(looks, here, reachable) for looks in (team, team_now))
     if win.is_empty:

@@ -326,8 +326,8 @@ class EfePlanner:
         others = np.delete(self._next_nadir, k_agent, axis=0)
         others = others[np.all(np.isfinite(others), axis=1)]
         g, _, _ = self.expected_free_energy(position_xy, agent.radius_m, step, others)
-        g = self._rule_out(k_agent, position_xy, step, g)
         nadirs = self._grid_of().clip_xy(position_xy + self.policies(step))
+        g = self._rule_out(k_agent, position_xy, step, g, nadirs)
         paths = nadirs[:, None, :]
         if self.options.depth > 1 and np.any(np.isfinite(g)):
             g, paths = self._search(agent, nadirs, g)
@@ -340,10 +340,16 @@ class EfePlanner:
         return waypoint
 
     def _rule_out(
-        self, k_agent: int, position_xy: np.ndarray, step: float, g: np.ndarray
+        self,
+        k_agent: int,
+        position_xy: np.ndarray,
+        step: float,
+        g: np.ndarray,
+        nadirs: np.ndarray,
     ) -> np.ndarray:
         """``G = +inf`` for first moves whose step passes within the minimum separation of
-        another agent, or whose nadir lies within it of a team-mate's committed aim."""
+        another agent, or whose nadir (``nadirs``, shape (P, 2) [m]) lies within it of a
+        team-mate's committed aim."""
         separation = self._min_separation
         if not (separation > 0 and len(self._positions) > 1):
             return g
@@ -354,7 +360,6 @@ class EfePlanner:
             g = np.where(clear >= clear.max() - 1e-9, g, np.inf)
         aims = [p[0] for j, p in enumerate(self._plans[:k_agent]) if p is not None]
         if aims:
-            nadirs = self._grid_of().clip_xy(position_xy + self.policies(step))
             gap = np.min(
                 np.hypot(*(nadirs[:, None, :] - np.array(aims)[None, :, :]).transpose(2, 0, 1)),
                 axis=1,
@@ -386,8 +391,7 @@ class EfePlanner:
         )
         moves = self._later * agent.step_m
         for depth in range(2, opts.depth + 1):
-            team = team_looks(self._plans, agent.index, depth)
-            team_now = team_looks(self._plans, agent.index, depth, only=True)
+            team, team_now = team_looks(self._plans, agent.index, depth)
             branches = extend(
                 ctx, self._coarse, branches, moves, radius, memory, now, team, team_now,
                 w.scaled(steps[depth - 1]), opts.beam, agent.position_xy, w.horizon,
