@@ -32,7 +32,8 @@ tick ``n + 1`` (with the scenario's ``metrics.stale_threshold_s``), a team rewar
 ``"unmonitored"`` reward of :mod:`uavsim.envs.rewards` on the learning grid.
 
 :class:`Lanes` steps several missions in this process; :class:`WorkerLanes` splits them
-over worker processes (each limited to one BLAS thread), for the 2-worker training.
+between this process and worker processes (each limited to one BLAS thread), for the
+2-worker training.
 Both return every agent's observation, reward and episode end as arrays with one row per
 agent *slot* (the lanes' agents in order), and start a lane's next episode as soon as
 its mission ends (the observation of the last tick is kept in ``final``).
@@ -391,15 +392,22 @@ def _worker(pipe: Any, lanes: Sequence[Sequence[Scenario]], config: TrainingConf
 
 
 class WorkerLanes:
-    """The lanes split over worker processes (``spawn``), stepped together.
+    """The lanes split between this process and ``workers - 1`` worker processes
+    (``spawn``), stepped together.
+
+    This process steps the first share itself while the workers step theirs, rather
+    than idling until they answer: two busy processes on two cores instead of three,
+    and one pipe fewer (with ``workers = 1`` every lane is stepped here, as
+    :class:`Lanes` does).
 
     Parameters
     ----------
     lanes : sequence of sequence of Scenario
-        As :class:`Lanes`; lane ``n`` goes to worker ``n mod workers``.
+        As :class:`Lanes`; lane ``n`` goes to share ``n mod workers`` (share 0 is this
+        process's).
     config : TrainingConfig
     workers : int
-        Processes, ``>= 1``.
+        Processes stepping lanes, this one included, ``>= 1``.
     """
 
     def __init__(
@@ -413,34 +421,37 @@ class WorkerLanes:
         self._pipes = []
         self._procs = []
         with limited_threads_for_children():  # one BLAS thread in each worker
-            for group in groups:
+            for group in groups[1:]:
                 parent, child = context.Pipe()
                 proc = context.Process(target=_worker, args=(child, group, config), daemon=True)
                 proc.start()
                 child.close()
                 self._pipes.append(parent)
                 self._procs.append(proc)
-        shapes = [pipe.recv() for pipe in self._pipes]
+        self._own = Lanes(groups[0], config)  # built while the workers build theirs
+        shapes = [(self._own.n_slots, self._own.obs_size)] + [p.recv() for p in self._pipes]
         self._slots = [n for n, _ in shapes]
         self.n_slots = int(sum(self._slots))
         self.obs_size = shapes[0][1]
-        # slot order: worker by worker (each worker's lanes in its order)
+        # slot order: share by share (this process's first; each share's lanes in order)
         self.sizes = self._slots
 
     def reset(self) -> np.ndarray:
-        """Every worker's lanes reset; observations (slots, size)."""
+        """Every share's lanes reset; observations (slots, size)."""
         for pipe in self._pipes:
             pipe.send(("reset", None))
-        return np.concatenate([pipe.recv() for pipe in self._pipes])
+        own = self._own.reset()
+        return np.concatenate([own] + [pipe.recv() for pipe in self._pipes])
 
     def step(self, actions: np.ndarray) -> LaneStep:
-        """One tick of every lane (the workers step at once)."""
+        """One tick of every lane (this process's share while the workers step theirs)."""
         actions = np.asarray(actions).reshape(self.n_slots)
-        start = 0
-        for pipe, n in zip(self._pipes, self._slots, strict=True):
+        start = self._slots[0]
+        for pipe, n in zip(self._pipes, self._slots[1:], strict=True):
             pipe.send(("step", actions[start : start + n]))
             start += n
-        parts = [pipe.recv() for pipe in self._pipes]
+        parts = [self._own.step(actions[: self._slots[0]])]
+        parts += [pipe.recv() for pipe in self._pipes]
         final: dict[int, np.ndarray] = {}
         offset = 0
         for part, n in zip(parts, self._slots, strict=True):

@@ -18,15 +18,16 @@ seeded random discrete actions; the full-stack ones with the ``"efe"`` reward an
 ``train-kinematic-team``
     The same on ``patrol-wide`` seed 1001 (a team of three; a step is one tick of all).
 ``train-kinematic-1worker``, ``train-kinematic-2workers``
-    64 lanes of ``train-kinematic`` in one worker process, and split over two
-    (:class:`uavsim.envs.training.WorkerLanes`, as ``uavsim train --workers``); a step
-    is one tick of one lane, so the second over the first is the speed-up of a second
-    worker (64 lanes, so that a message to a worker carries milliseconds of work: with
-    eight, the pipe's round trips cost as much as the ticks).
+    64 lanes of ``train-kinematic`` stepped as ``uavsim train --workers 1`` and
+    ``--workers 2`` step them (:class:`uavsim.envs.training.WorkerLanes`): all in the
+    benchmark's process, and half there, half in a worker process; a step is one tick
+    of one lane, so the second over the first is the speed-up of a second worker (64
+    lanes, so that a message to the worker carries milliseconds of work: with eight,
+    the pipe's round trip costs as much as the ticks).
 ``train-kinematic-1independent``, ``train-kinematic-2independent``
-    The reference of that speed-up, timed in the same run: 32 lanes (one worker's
-    share) stepped in one process alone, and in each of two processes at once, with no
-    worker protocol (:mod:`uavsim.experiments.lanes_reference`); the second over the
+    The reference of that speed-up, timed in the same run: 32 lanes (one share of
+    the two) stepped in one process alone, and in each of two processes at once, with
+    no worker protocol (:mod:`uavsim.experiments.lanes_reference`); the second over the
     first is what this machine gives a second process at the time, the ceiling of the
     workers' speed-up. Both speed-ups are reported (:data:`SPEEDUPS`, :func:`speedups`).
 

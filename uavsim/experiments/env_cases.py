@@ -24,7 +24,8 @@ CASES: dict[str, tuple[str, str, str]] = {
     "train-kinematic-2independent": ("IndependentLanes", "paper-random@1001", "kinematic"),
 }
 
-#: training case -> (lanes, worker processes; 0: the lanes in the benchmark's process)
+#: training case -> (lanes, workers: processes stepping them as ``uavsim train --workers``
+#: does, the benchmark's own included; 0: the lanes in the benchmark's process as such)
 TRAINING: dict[str, tuple[int, int]] = {
     "train-kinematic": (1, 0),
     "train-kinematic-team": (1, 0),
@@ -33,7 +34,7 @@ TRAINING: dict[str, tuple[int, int]] = {
 }
 
 #: reference case -> (lanes in each process, processes), see
-#: :mod:`uavsim.experiments.lanes_reference`: the lanes of one of the two workers of
+#: :mod:`uavsim.experiments.lanes_reference`: one share of the lanes of
 #: ``train-kinematic-2workers``, in one process alone and in two at once
 INDEPENDENT: dict[str, tuple[int, int]] = {
     "train-kinematic-1independent": (32, 1),

@@ -6,7 +6,7 @@ from 2 (in this project's machine, two plain Python loops started together ran
 1.1-2.0 times as fast as one alone, from one minute to the next). So ``uavsim bench
 env`` times, in the same run, the work of ``train-kinematic-2workers`` without any
 worker protocol: :class:`IndependentLanes` starts ``processes`` processes, each with its
-own :class:`uavsim.envs.training.Lanes` (the lanes of one of the two workers), lets
+own :class:`uavsim.envs.training.Lanes` (one share of the two workers' lanes), lets
 them all start timing at the same moment (a barrier) and counts all their steps over
 the time of the slowest. The ratio
 ``train-kinematic-2independent`` over ``train-kinematic-1independent`` is the ceiling
