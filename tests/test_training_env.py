@@ -89,6 +89,24 @@ def test_lanes_in_two_workers_equal_lanes_here() -> None:
         away.close()
 
 
+def test_two_workers_step_this_process_share_first_then_the_workers() -> None:
+    # lanes 0 and 2 are this process's share, lane 1 the worker's: slots in that order
+    a, b, c = trio(2.0), generate_family("paper-random", 1002), trio(4.0)
+    here = Lanes([[a], [c], [b]], TrainingConfig())
+    away = WorkerLanes([[a], [b], [c]], TrainingConfig(), workers=2)
+    try:
+        assert away.sizes == [6, 1] and away.n_slots == here.n_slots == 7
+        assert np.array_equal(here.reset(), away.reset())
+        rng = np.random.default_rng(5)
+        for _ in range(12):
+            actions = rng.integers(8, size=7)
+            x, y = here.step(actions), away.step(actions)
+            assert np.array_equal(x.obs, y.obs) and np.array_equal(x.rewards, y.rewards)
+            assert x.final.keys() == y.final.keys() and x.returns == y.returns
+    finally:
+        away.close()
+
+
 def test_the_training_observation_is_the_planners_builder_on_the_learning_grid() -> None:
     mission = TrainingMission(trio(4.0), TrainingConfig(cell_m=4.0))
     mission.reset()
