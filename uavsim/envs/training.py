@@ -368,8 +368,9 @@ class Lanes:
 POLL_BEFORE_BLOCK_S = 0.002
 
 
-def _next_command(pipe: Any) -> Any:
-    """The parent's next message: polled for :data:`POLL_BEFORE_BLOCK_S`, then waited for."""
+def _receive(pipe: Any) -> Any:
+    """The next message on ``pipe``: polled for :data:`POLL_BEFORE_BLOCK_S`, then waited
+    for."""
     deadline = time.perf_counter() + POLL_BEFORE_BLOCK_S
     while not pipe.poll(0.0) and time.perf_counter() < deadline:
         pass
@@ -381,7 +382,7 @@ def _worker(pipe: Any, lanes: Sequence[Sequence[Scenario]], config: TrainingConf
     own = Lanes(lanes, config)
     pipe.send((own.n_slots, own.obs_size))
     while True:
-        command, payload = _next_command(pipe)
+        command, payload = _receive(pipe)
         if command == "step":
             pipe.send(own.step(payload))
         elif command == "reset":
@@ -451,7 +452,7 @@ class WorkerLanes:
             pipe.send(("step", actions[start : start + n]))
             start += n
         parts = [self._own.step(actions[: self._slots[0]])]
-        parts += [pipe.recv() for pipe in self._pipes]
+        parts += [_receive(pipe) for pipe in self._pipes]
         final: dict[int, np.ndarray] = {}
         offset = 0
         for part, n in zip(parts, self._slots, strict=True):
