@@ -136,3 +136,10 @@ def test_speedups_divide_the_faster_case_by_the_slower_when_both_ran() -> None:
     assert speedups(results) == {"2 workers over 1": 1.5}
     results.append(_result("train-kinematic-2independent", 9000.0))
     assert speedups(results)["the machine's 2 processes over 1 (the ceiling)"] == 1.8
+
+
+def test_a_speedup_is_the_median_of_the_ratios_of_runs_of_one_round() -> None:
+    fast = EnvBenchResult("train-kinematic-2workers", 1, 30.0, (10.0, 40.0, 30.0), 30.0, 1.0)
+    slow = EnvBenchResult("train-kinematic-1worker", 1, 10.0, (5.0, 10.0, 30.0), 10.0, 1.0)
+    # rounds: 10/5, 40/10, 30/30 -> 2, 4, 1: median 2 (the medians' ratio would be 3)
+    assert speedups([fast, slow]) == {"2 workers over 1": 2.0}

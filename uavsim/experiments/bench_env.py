@@ -34,7 +34,9 @@ seeded random discrete actions; the full-stack ones with the ``"efe"`` reward an
 A run times ``steps`` environment steps after the reset (the reset itself, which builds
 the PyBullet world, is left out) and reports steps per second of wall-clock time and of
 the process's CPU time (on a shared machine the two differ: the second is what the
-machine gives when idle); the median of ``repeats`` runs is given with every run.
+machine gives when idle); the median of ``repeats`` runs is given with every run. The
+runs go round by round (each round times every case once), so that the speed-ups
+between cases (:func:`speedups`) compare runs seconds apart.
 The ``paper`` agent flies its pre-programmed route for its first ~250 ticks (the actions
 are then ignored, the work is the same), and the map's cost grows over a mission as
 belief spreads, so figures depend on ``steps``.
@@ -396,27 +398,42 @@ def run_env_bench(
     for case in chosen:
         if case not in CASES:
             raise ConfigError(f"--cases: unknown {case!r}; known: {', '.join(CASES)}")
+    # every case's environment first, then the runs round by round (each round times
+    # every case once): the ratios between cases compare runs seconds apart, not
+    # minutes, on a machine whose speed drifts by tens of per cent from minute to minute
+    envs: dict[str, Any] = {}
+    timed: dict[str, list[tuple[float, float]]] = {case: [] for case in chosen}
+    loads: dict[str, list[float]] = {case: [] for case in chosen}
+    try:
+        for case in chosen:
+            envs[case] = make_case(case)
+        for _ in range(repeats):
+            for case in chosen:
+                loads[case].append(_load())
+                timed[case].append(time_case(case, steps, seed, env=envs[case]))
+                loads[case].append(_load())
+        capped = {
+            case: min(steps, int(env.max_episode_steps)) * getattr(env, "n_lanes", 1)
+            for case, env in envs.items()
+        }
+    finally:
+        for env in envs.values():
+            env.close()
     results = []
     for case in chosen:
-        before = _load()
-        env = make_case(case)
-        try:
-            timed = [time_case(case, steps, seed, env=env) for _ in range(repeats)]
-            capped = min(steps, int(env.max_episode_steps)) * getattr(env, "n_lanes", 1)
-        finally:
-            env.close()
         breakdown = profile_case(case, steps, seed) if profile else {}
-        median = spread(wall for wall, _ in timed).median
+        runs = timed[case]
+        median = spread(wall for wall, _ in runs).median
         results.append(
             EnvBenchResult(
                 case=case,
-                steps=capped,
+                steps=capped[case],
                 steps_per_s=round(median, 1),
-                runs=tuple(round(wall, 1) for wall, _ in timed),
-                cpu_steps_per_s=round(spread(cpu for _, cpu in timed).median, 1),
+                runs=tuple(round(wall, 1) for wall, _ in runs),
+                cpu_steps_per_s=round(spread(cpu for _, cpu in runs).median, 1),
                 ms_per_step=round(1e3 / median, 3),
                 breakdown_ms=breakdown,
-                load=(before, _load()),
+                load=(loads[case][0], loads[case][-1]),
             )
         )
     return results
@@ -424,13 +441,16 @@ def run_env_bench(
 
 def speedups(results: Sequence[EnvBenchResult]) -> dict[str, float]:
     """Each speed-up of :data:`SPEEDUPS` whose two cases are among ``results``: the
-    faster case's median steps per second over the slower's [-]."""
-    rates = {r.case: r.steps_per_s for r in results}
-    return {
-        name: round(rates[fast] / rates[slow], 3)
-        for name, (fast, slow) in SPEEDUPS.items()
-        if fast in rates and slow in rates and rates[slow] > 0
-    }
+    median over the rounds of the faster case's steps per second over the slower's in
+    the same round (:func:`run_env_bench` times the cases round by round) [-]."""
+    runs = {r.case: r.runs for r in results}
+    out = {}
+    for name, (fast, slow) in SPEEDUPS.items():
+        if fast in runs and slow in runs:
+            ratios = [f / s for f, s in zip(runs[fast], runs[slow], strict=True) if s > 0]
+            if ratios:
+                out[name] = round(float(np.median(ratios)), 3)
+    return out
 
 
 def machine() -> str:
