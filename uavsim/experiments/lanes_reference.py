@@ -7,8 +7,8 @@ from 2 (in this project's machine, two plain Python loops started together ran
 env`` times, in the same run, the work of ``train-kinematic-2workers`` without any
 worker protocol: :class:`IndependentLanes` starts ``processes`` processes, each with its
 own :class:`uavsim.envs.training.Lanes` (one share of the two workers' lanes), lets
-them all start timing at the same moment (a barrier) and counts all their steps over
-the time of the slowest. The ratio
+them all start timing at the same moment (each says when it is ready, then all are told
+to go) and counts all their steps over the time of the slowest. The ratio
 ``train-kinematic-2independent`` over ``train-kinematic-1independent`` is the ceiling
 of the ratio ``train-kinematic-2workers`` over ``train-kinematic-1worker`` at that time.
 
@@ -30,8 +30,8 @@ from uavsim.envs.training import stop_workers
 __all__ = ["IndependentLanes"]
 
 
-def _independent(pipe: Any, barrier: Any, family: str, seed: int, n_lanes: int) -> None:
-    """One process: its own lanes, timed on the parent's word after the barrier."""
+def _independent(pipe: Any, family: str, seed: int, n_lanes: int) -> None:
+    """One process: its own lanes, timed from the parent's word to start."""
     from uavsim.envs.training import Lanes, TrainingConfig
     from uavsim.scenario.generate import generate_family
 
@@ -47,7 +47,8 @@ def _independent(pipe: Any, barrier: Any, family: str, seed: int, n_lanes: int) 
         rng = np.random.default_rng(action_seed)
         lanes.reset()
         actions = [rng.integers(config.n_headings, size=lanes.n_slots) for _ in range(ticks)]
-        barrier.wait()
+        pipe.send("ready")
+        pipe.recv()  # "go": every process starts stepping at once
         start = time.perf_counter()
         for tick in range(ticks):
             lanes.step(actions[tick])
@@ -70,13 +71,12 @@ class IndependentLanes:
     def __init__(self, family: str, seed: int, n_lanes: int, processes: int) -> None:
         context = multiprocessing.get_context("spawn")
         self.n_lanes = n_lanes * processes
-        self._barrier = context.Barrier(processes)
         self._pipes: list[Any] = []
         self._procs: list[Any] = []
         with limited_threads_for_children():  # one BLAS thread each, as the workers
             for _ in range(processes):
                 parent, child = context.Pipe()
-                args = (child, self._barrier, family, seed, n_lanes)
+                args = (child, family, seed, n_lanes)
                 proc = context.Process(target=_independent, args=args, daemon=True)
                 proc.start()
                 child.close()
@@ -91,6 +91,10 @@ class IndependentLanes:
         on alone)."""
         for pipe in self._pipes:
             pipe.send(("run", (ticks, seed)))
+        for pipe in self._pipes:  # each has reset its lanes and drawn its actions
+            pipe.recv()
+        for pipe in self._pipes:
+            pipe.send("go")
         done = [pipe.recv() for pipe in self._pipes]
         return float(sum(steps for steps, _ in done) / max(wall for _, wall in done))
 
