@@ -72,39 +72,36 @@ def test_an_episode_ends_after_the_scenarios_ticks_and_lanes_start_the_next() ->
     assert np.array_equal(out.obs, first)  # the next episode starts as the first did
 
 
-def test_lanes_in_two_workers_equal_lanes_here() -> None:
-    spec = [[trio(2.0)], [generate_family("paper-random", 1002)]]
-    here = Lanes(spec, TrainingConfig())
-    away = WorkerLanes(spec, TrainingConfig(), workers=2)
+def _same_ticks(here: Lanes, away: WorkerLanes, ticks: int, seed: int) -> None:
+    """``here`` and ``away`` give the same observations, rewards, ends and returns over
+    ``ticks`` ticks of the same random actions (``away`` closed after)."""
     try:
-        assert here.n_slots == away.n_slots == 4
+        assert here.n_slots == away.n_slots
         assert np.array_equal(here.reset(), away.reset())
-        rng = np.random.default_rng(4)
-        for _ in range(15):
-            actions = rng.integers(8, size=4)
+        rng = np.random.default_rng(seed)
+        for _ in range(ticks):
+            actions = rng.integers(8, size=here.n_slots)
             a, b = here.step(actions), away.step(actions)
             assert np.array_equal(a.obs, b.obs) and np.array_equal(a.rewards, b.rewards)
             assert np.array_equal(a.dones, b.dones) and a.final.keys() == b.final.keys()
+            assert a.returns == b.returns
     finally:
         away.close()
+
+
+def test_lanes_in_two_workers_equal_lanes_here() -> None:
+    spec = [[trio(2.0)], [generate_family("paper-random", 1002)]]
+    away = WorkerLanes(spec, TrainingConfig(), workers=2)
+    assert away.n_slots == 4
+    _same_ticks(Lanes(spec, TrainingConfig()), away, ticks=15, seed=4)
 
 
 def test_two_workers_step_this_process_share_first_then_the_workers() -> None:
     # lanes 0 and 2 are this process's share, lane 1 the worker's: slots in that order
     a, b, c = trio(2.0), generate_family("paper-random", 1002), trio(4.0)
-    here = Lanes([[a], [c], [b]], TrainingConfig())
     away = WorkerLanes([[a], [b], [c]], TrainingConfig(), workers=2)
-    try:
-        assert away.sizes == [6, 1] and away.n_slots == here.n_slots == 7
-        assert np.array_equal(here.reset(), away.reset())
-        rng = np.random.default_rng(5)
-        for _ in range(12):
-            actions = rng.integers(8, size=7)
-            x, y = here.step(actions), away.step(actions)
-            assert np.array_equal(x.obs, y.obs) and np.array_equal(x.rewards, y.rewards)
-            assert x.final.keys() == y.final.keys() and x.returns == y.returns
-    finally:
-        away.close()
+    assert away.sizes == [6, 1]
+    _same_ticks(Lanes([[a], [c], [b]], TrainingConfig()), away, ticks=12, seed=5)
 
 
 def test_the_training_observation_is_the_planners_builder_on_the_learning_grid() -> None:
