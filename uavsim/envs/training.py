@@ -359,12 +359,13 @@ class Lanes:
         """Nothing to release (the interface of :class:`WorkerLanes`)."""
 
 
-#: How long a worker polls its pipe before it blocks on it [s]. The next tick's actions
-#: come back within a millisecond or two (the parent gathers the other workers' replies
-#: and runs the policy), and a worker that sleeps in between wakes slowly on a virtual
-#: machine: with this, ``train-kinematic-2workers`` ran 8 500-11 300 lane-ticks per
-#: second against 7 900-9 300 blocking at once (6 rounds, each pair in a row); a worker
-#: left waiting longer (the PPO update) blocks and takes no CPU.
+#: How long a process polls a pipe before it blocks on it [s]: a worker for the next
+#: tick's actions, the calling process for a worker's reply. Both come within a
+#: millisecond or two, and a process that sleeps in between wakes slowly on a virtual
+#: machine: polling, two workers ran 8 500-11 300 lane-ticks per second against
+#: 7 900-9 300 blocking at once (6 pairs of runs in a row, measured when the calling
+#: process only waited); a process left waiting longer (the PPO update) blocks and
+#: takes no CPU.
 POLL_BEFORE_BLOCK_S = 0.002
 
 
