@@ -36,8 +36,9 @@ def _independent(pipe: Any, family: str, seed: int, n_lanes: int) -> None:
     from uavsim.scenario.generate import generate_family
 
     config = TrainingConfig()
-    lanes = Lanes([[generate_family(family, seed)]] * n_lanes, config)
-    pipe.send(int(generate_family(family, seed).timing.n_ticks))
+    scenario = generate_family(family, seed)
+    lanes = Lanes([[scenario]] * n_lanes, config)
+    pipe.send(int(scenario.timing.n_ticks))
     while True:
         command, payload = pipe.recv()
         if command != "run":
