@@ -31,12 +31,9 @@ __all__ = ["PNG_COMPRESS_LEVEL", "figure_stem", "save_figure", "styled"]
 #: about a tenth larger; the pixels are the same.
 PNG_COMPRESS_LEVEL = 3
 
-# no creation date or software version in the files (same input, same bytes)
+# no creation date or software version in the files (same input, same bytes); PNGs are
+# written by _write_png, which adds neither
 _SAVE_OPTIONS: dict[str, dict[str, Any]] = {
-    "png": {
-        "metadata": {"Software": None},
-        "pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL},
-    },
     "pdf": {"metadata": {"CreationDate": None}},
     "svg": {"metadata": {"Date": None}},
 }
