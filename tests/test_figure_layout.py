@@ -19,6 +19,7 @@ from uavsim.output.figures.layout import (
     MAX_HEIGHT_RATIO,
     PAD_IN,
     freeze_ticks,
+    title_at_top,
 )
 from uavsim.output.figures.maps import new_map_figure, set_map_axes
 
@@ -174,7 +175,7 @@ def test_fixed_ticks_keep_every_tick_and_label_and_draw_the_same_pixels() -> Non
         fig, ax = new_map_figure(STYLE)
         ax.plot([0.0, 730.0], [0.0, 410.0])
         set_map_axes(ax, (0.0, 730.0, 0.0, 410.0))
-        ax.set_title("a map", y=1.0)
+        title_at_top(ax, "a map")
         lay_out_map(fig, ax, (0.0, 730.0, 0.0, 410.0))  # fixes the ticks itself
         if not freeze:  # the locators and formatters of set_map_axes again
             set_map_axes(ax, (0.0, 730.0, 0.0, 410.0))

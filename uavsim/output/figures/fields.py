@@ -39,7 +39,7 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import NullFormatter, NullLocator
 from numpy.typing import ArrayLike, NDArray
 
-from uavsim.output.figures.layout import add_colorbar, lay_out_map
+from uavsim.output.figures.layout import add_colorbar, lay_out_map, title_at_top
 from uavsim.output.figures.maps import (
     map_extent,
     mark_argmin,
@@ -261,9 +261,7 @@ def plot_field(
         mark_targets(ax, targets_xy, style)
         mark_argmin(ax, argmin_xy, style)
         set_map_axes(ax, extent)
-        # at the top of the axes, where matplotlib puts it with nothing drawn above them,
-        # without its search for decorations above the axes at every draw
-        ax.set_title(time_title(figure.title, time_s), y=1.0)
+        title_at_top(ax, time_title(figure.title, time_s))
         handles, labels = ax.get_legend_handles_labels()
         if figure.observed_only:
             handles.append(Patch(facecolor=UNOBSERVED_COLOR, edgecolor="0.5", linewidth=0.4))

@@ -41,6 +41,7 @@ __all__ = [
     "lay_out_map",
     "lay_out_stack",
     "reach_in",
+    "title_at_top",
 ]
 
 #: Space between the figure's edge and its content, and above and below the legend [in].
@@ -81,6 +82,13 @@ def reach_in(ax: Axes, renderer: RendererBase) -> tuple[float, float, float, flo
         tight.x1 / dpi - pos.x1 * width,
         tight.y1 / dpi - pos.y1 * height,
     )
+
+
+def title_at_top(ax: Axes, text: str) -> None:
+    """``ax``'s title, at the top of the axes: where matplotlib puts it when nothing is
+    drawn above the axes (no ticks or labels on top, as on every figure here), but
+    without its search for such decorations at every draw."""
+    ax.set_title(text, y=1.0)
 
 
 def freeze_ticks(ax: Axes) -> None:

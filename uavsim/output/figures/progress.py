@@ -12,7 +12,7 @@ from matplotlib.ticker import MaxNLocator
 from numpy.typing import NDArray
 
 from uavsim.output.figures.canvas import new_figure
-from uavsim.output.figures.layout import lay_out_stack
+from uavsim.output.figures.layout import lay_out_stack, title_at_top
 from uavsim.output.figures.save import save_figure, styled
 from uavsim.output.figures.style import DEFAULT_STYLE, FigureStyle
 
@@ -123,9 +123,7 @@ def plot_progress(
             ax.spines[["top", "right"]].set_visible(False)
         axes[2].yaxis.set_major_locator(MaxNLocator(4, integer=True))  # a count of targets
         fig.align_ylabels(axes)
-        # at the top of the axes, where matplotlib puts it with nothing drawn above them,
-        # without its search for decorations above the axes at every draw
-        axes[0].set_title("Mission progress", y=1.0)
+        title_at_top(axes[0], "Mission progress")
         lay_out_stack(fig, axes)
         return save_figure(fig, path, style)
 

@@ -18,7 +18,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 from numpy.typing import ArrayLike, NDArray
 
-from uavsim.output.figures.layout import lay_out_map
+from uavsim.output.figures.layout import lay_out_map, title_at_top
 from uavsim.output.figures.maps import (
     draw_occluders,
     map_extent,
@@ -330,9 +330,7 @@ def plot_trajectory(
                 handles.append(handle)
                 labels.append(label)
         set_map_axes(ax, extent)
-        # at the top of the axes, where matplotlib puts it with nothing drawn above them,
-        # without its search for decorations above the axes at every draw
-        ax.set_title(time_title("Trajectories", time_s), y=1.0)
+        title_at_top(ax, time_title("Trajectories", time_s))
         legend = None
         if handles:
             legend = fig.legend(handles, labels, loc="outside lower center", ncols=ncols)
