@@ -45,7 +45,7 @@ import contextlib
 import math
 import multiprocessing
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,6 +72,7 @@ __all__ = [
     "TrainingMission",
     "WorkerLanes",
     "moves",
+    "start_workers",
     "stop_workers",
 ]
 
@@ -417,19 +418,9 @@ class WorkerLanes:
     ) -> None:
         if workers < 1:
             raise ValueError(f"workers: must be >= 1, got {workers}")
-        context = multiprocessing.get_context("spawn")
         groups = [list(lanes[w::workers]) for w in range(workers)]
         groups = [g for g in groups if g]
-        self._pipes = []
-        self._procs = []
-        with limited_threads_for_children():  # one BLAS thread in each worker
-            for group in groups[1:]:
-                parent, child = context.Pipe()
-                proc = context.Process(target=_worker, args=(child, group, config), daemon=True)
-                proc.start()
-                child.close()
-                self._pipes.append(parent)
-                self._procs.append(proc)
+        self._pipes, self._procs = start_workers(_worker, [(g, config) for g in groups[1:]])
         self._own = Lanes(groups[0], config)  # built while the workers build theirs
         shapes = [(self._own.n_slots, self._own.obs_size)] + [p.recv() for p in self._pipes]
         self._slots = [n for n, _ in shapes]
@@ -471,6 +462,24 @@ class WorkerLanes:
         """Stop the workers; idempotent."""
         stop_workers(self._pipes, self._procs)
         self._pipes, self._procs = [], []
+
+
+def start_workers(
+    target: Callable[..., None], args: Sequence[tuple[Any, ...]]
+) -> tuple[list[Any], list[Any]]:
+    """One daemon process (``spawn``, one BLAS thread) per entry of ``args``, each
+    running ``target(pipe, *entry)``; their pipes' ends here and the processes."""
+    context = multiprocessing.get_context("spawn")
+    pipes, procs = [], []
+    with limited_threads_for_children():
+        for entry in args:
+            parent, child = context.Pipe()
+            proc = context.Process(target=target, args=(child, *entry), daemon=True)
+            proc.start()
+            child.close()
+            pipes.append(parent)
+            procs.append(proc)
+    return pipes, procs
 
 
 def stop_workers(pipes: Sequence[Any], procs: Sequence[Any]) -> None:

@@ -18,23 +18,19 @@ run times only stepping (no start-up, no imports).
 
 from __future__ import annotations
 
-import multiprocessing
 import time
 from typing import Any
 
 import numpy as np
 
-from uavsim._threads import limited_threads_for_children
-from uavsim.envs.training import stop_workers
+from uavsim.envs.training import Lanes, TrainingConfig, start_workers, stop_workers
+from uavsim.scenario.generate import generate_family
 
 __all__ = ["IndependentLanes"]
 
 
 def _independent(pipe: Any, family: str, seed: int, n_lanes: int) -> None:
     """One process: its own lanes, timed from the parent's word to start."""
-    from uavsim.envs.training import Lanes, TrainingConfig
-    from uavsim.scenario.generate import generate_family
-
     config = TrainingConfig()
     scenario = generate_family(family, seed)
     lanes = Lanes([[scenario]] * n_lanes, config)
@@ -70,19 +66,9 @@ class IndependentLanes:
     """
 
     def __init__(self, family: str, seed: int, n_lanes: int, processes: int) -> None:
-        context = multiprocessing.get_context("spawn")
         self.n_lanes = n_lanes * processes
-        self._pipes: list[Any] = []
-        self._procs: list[Any] = []
-        with limited_threads_for_children():  # one BLAS thread each, as the workers
-            for _ in range(processes):
-                parent, child = context.Pipe()
-                args = (child, family, seed, n_lanes)
-                proc = context.Process(target=_independent, args=args, daemon=True)
-                proc.start()
-                child.close()
-                self._pipes.append(parent)
-                self._procs.append(proc)
+        args = [(family, seed, n_lanes)] * processes
+        self._pipes, self._procs = start_workers(_independent, args)
         self.max_episode_steps = min(pipe.recv() for pipe in self._pipes)
 
     def rate(self, ticks: int, seed: int) -> float:
