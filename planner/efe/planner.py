@@ -229,10 +229,22 @@ class EfePlanner:
         pragmatic : ndarray, shape (P,)
             ``c * sum alpha m_t w`` [nats].
         """
-        ctx = self._context()
         position_xy = np.asarray(position_xy, dtype=float)
+        nadirs = self._grid_of().clip_xy(position_xy + self.policies(step_m))
+        return self._scored(position_xy, radius_m, step_m, others_xy, nadirs)
+
+    def _scored(
+        self,
+        position_xy: np.ndarray,
+        radius_m: float,
+        step_m: float,
+        others_xy: np.ndarray | None,
+        nadirs: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`expected_free_energy` of the first moves' nadirs ``nadirs``, shape
+        (P, 2) [m] (the clipped nadirs of :meth:`policies`, found by the caller)."""
+        ctx = self._context()
         grid = ctx.evidence.grid
-        nadirs = grid.clip_xy(position_xy + self.policies(step_m))
         reach = float(self._fractions.max()) * step_m
         win = grid.window(position_xy, reach + radius_m)
         if win.is_empty:
@@ -325,8 +337,8 @@ class EfePlanner:
         k_agent = agent.index
         others = np.delete(self._next_nadir, k_agent, axis=0)
         others = others[np.all(np.isfinite(others), axis=1)]
-        g, _, _ = self.expected_free_energy(position_xy, agent.radius_m, step, others)
         nadirs = self._grid_of().clip_xy(position_xy + self.policies(step))
+        g, _, _ = self._scored(position_xy, agent.radius_m, step, others, nadirs)
         g = self._rule_out(k_agent, position_xy, step, g, nadirs)
         paths = nadirs[:, None, :]
         if self.options.depth > 1 and np.any(np.isfinite(g)):
