@@ -403,15 +403,16 @@ def run_env_bench(
     # minutes, on a machine whose speed drifts by tens of per cent from minute to minute
     envs: dict[str, Any] = {}
     timed: dict[str, list[tuple[float, float]]] = {case: [] for case in chosen}
-    loads: dict[str, list[float]] = {case: [] for case in chosen}
+    before: dict[str, float] = {}  # the load at a case's first run, and after its last
+    after: dict[str, float] = {}
     try:
         for case in chosen:
             envs[case] = make_case(case)
         for _ in range(repeats):
             for case in chosen:
-                loads[case].append(_load())
+                before.setdefault(case, _load())
                 timed[case].append(time_case(case, steps, seed, env=envs[case]))
-                loads[case].append(_load())
+                after[case] = _load()
         capped = {
             case: min(steps, int(env.max_episode_steps)) * getattr(env, "n_lanes", 1)
             for case, env in envs.items()
@@ -433,7 +434,7 @@ def run_env_bench(
                 cpu_steps_per_s=round(spread(cpu for _, cpu in runs).median, 1),
                 ms_per_step=round(1e3 / median, 3),
                 breakdown_ms=breakdown,
-                load=(loads[case][0], loads[case][-1]),
+                load=(before[case], after[case]),
             )
         )
     return results
