@@ -17,22 +17,15 @@ J_PER_WH = 3600.0
 
 @dataclass(frozen=True)
 class BatteryParams:
-    """A battery pack.
+    """A battery pack."""
 
-    Attributes
-    ----------
-    name : str
-        Preset name.
-    capacity_wh : float
-        Rated energy of the pack [Wh].
-    usable_fraction : float
-        Share of ``capacity_wh`` that the mission may use before the flight ends [-]; the
-        rest is the reserve that a landing flies on (a vehicle that spends the whole
-        capacity before touching down loses power and falls).
-    """
-
+    #: Preset name.
     name: str
+    #: Rated energy of the pack [Wh].
     capacity_wh: float
+    #: Share of ``capacity_wh`` that the mission may use before the flight ends [-]; the rest is
+    #: the reserve that a landing flies on (a vehicle that spends the whole capacity before
+    #: touching down loses power and falls).
     usable_fraction: float = 0.8
 
     def __post_init__(self) -> None:

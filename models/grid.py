@@ -58,20 +58,13 @@ def bounding_window(windows: Sequence[Window]) -> Window:
 
 @dataclass(frozen=True)
 class Grid:
-    """A rectangular map of square cells.
+    """A rectangular map of square cells."""
 
-    Attributes
-    ----------
-    rows : int
-        Number of rows (cells along y, north).
-    cols : int
-        Number of columns (cells along x, east).
-    cell_m : float
-        Cell edge length [m].
-    """
-
+    #: Number of rows (cells along y, north).
     rows: int
+    #: Number of columns (cells along x, east).
     cols: int
+    #: Cell edge length [m].
     cell_m: float
 
     def __post_init__(self) -> None:

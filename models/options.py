@@ -18,13 +18,16 @@ import dataclasses
 import enum
 import json
 import math
+import operator
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
 __all__ = [
     "NoOptions",
+    "check_bounds",
+    "check_choice",
     "describe",
     "field_types",
     "from_mapping",
@@ -207,3 +210,37 @@ def take_options(cls: type[T], options: T | None, fields: Mapping[str, Any]) -> 
     if not isinstance(options, cls):
         raise TypeError(f"options: expected {cls.__name__}, got {type(options).__name__}")
     return options
+
+
+_COMPARISONS: dict[str, Callable[[Any, Any], bool]] = {
+    ">": operator.gt,
+    ">=": operator.ge,
+    "<": operator.lt,
+    "<=": operator.le,
+}
+
+
+def check_bounds(options: object, **rules: str) -> None:
+    """Check fields of ``options`` against bounds: ``check_bounds(self, memory_s="> 0")``.
+
+    Each rule is a comparison and a number (``"> 0"``, ``">= 1"``), or ``"finite"`` and
+    one (``"finite > 0"``: infinities fail too); a value that fails it (NaN fails every
+    rule) raises ``ValueError("memory_s: must be > 0, got nan")`` (``"must be a finite
+    number > 0"``), for the first failing field in the order given.
+    """
+    for name, rule in rules.items():
+        finite = rule.startswith("finite ")
+        comparison = rule.removeprefix("finite ")
+        op, _, bound = comparison.partition(" ")
+        value = getattr(options, name)
+        if not _COMPARISONS[op](value, float(bound)) or (finite and not math.isfinite(value)):
+            wanted = f"a finite number {comparison}" if finite else comparison
+            raise ValueError(f"{name}: must be {wanted}, got {value!r}")
+
+
+def check_choice(options: object, name: str, choices: Sequence[str]) -> None:
+    """Check that field ``name`` of ``options`` is one of ``choices``: otherwise
+    ``ValueError("detection: must be one of certain, ttpf, got 'x'")``."""
+    value = getattr(options, name)
+    if value not in choices:
+        raise ValueError(f"{name}: must be one of {', '.join(choices)}, got {value!r}")

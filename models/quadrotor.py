@@ -70,67 +70,50 @@ class QuadrotorParams:
 
     Attributes
     ----------
-    name : str
-        Preset name.
-    mass : float
-        Total mass [kg].
-    arm : float
-        Distance from the centre of mass to each rotor axis [m].
     ixx, iyy, izz : float
         Principal moments of inertia about body x, y, z [kg m^2].
-    kf : float
-        Thrust coefficient: rotor thrust ``kf w^2`` [N / (rad/s)^2].
-    km : float
-        Drag-torque coefficient: rotor yaw torque ``km w^2`` [N m / (rad/s)^2].
-    thrust_to_weight : float
-        Total maximum thrust over weight [-]; sets the maximum rotor speed.
-    motor_tau : float
-        First-order motor time constant [s].
-    drag_linear : float
-        Linear body drag ``-c1 v_rel`` at the centre of mass, isotropic [N / (m/s)]. The
-        presets model the rotors' drag with ``rotor_drag``/``rotor_inflow`` instead and
-        set this to 0 (it was the lumped rotor drag before those existed).
-    drag_quadratic : float
-        Quadratic body drag ``-c2 |v_rel| v_rel`` [N / (m/s)^2] (``0.5 rho Cd A`` of the
-        frame).
-    max_speed : float
-        Speed limit used by the controllers and the reference shaper [m/s].
-    max_accel : float
-        Acceleration limit of the reference shaper [m/s^2].
-    max_tilt : float
-        Tilt limit of the controllers [rad].
-    size : float
-        Half-width of the collision box [m] (the body is a flat box ``size x size x size/4``).
-    rotor_drag : float
-        ``k_d``: rotor drag (H-force) per rotor per rotor speed per in-plane hub airspeed,
-        ``-k_d w_i v_i`` [N / ((rad/s) (m/s))] = [kg/rad]. 0 turns it off.
-    rotor_inflow : float
-        ``k_z``: thrust lost per rotor per rotor speed per axial hub airspeed (climb
-        through the rotor disc), ``-k_z w_i v_i,z`` [N / ((rad/s) (m/s))]. 0 turns it off.
-    motor_efficiency : float
-        Electrical-to-shaft efficiency of motor and speed controller together [-]: the
-        electrical power is ``sum_i k_m w_i^3 / motor_efficiency`` (torque times speed).
-        1 gives the rotors' mechanical power.
     """
 
+    #: Preset name.
     name: str
+    #: Total mass [kg].
     mass: float
+    #: Distance from the centre of mass to each rotor axis [m].
     arm: float
     ixx: float
     iyy: float
     izz: float
+    #: Thrust coefficient: rotor thrust ``kf w^2`` [N / (rad/s)^2].
     kf: float
+    #: Drag-torque coefficient: rotor yaw torque ``km w^2`` [N m / (rad/s)^2].
     km: float
+    #: Total maximum thrust over weight [-]; sets the maximum rotor speed.
     thrust_to_weight: float
+    #: First-order motor time constant [s].
     motor_tau: float
+    #: Linear body drag ``-c1 v_rel`` at the centre of mass, isotropic [N / (m/s)]. The presets
+    #: model the rotors' drag with ``rotor_drag``/``rotor_inflow`` instead and set this to 0 (it
+    #: was the lumped rotor drag before those existed).
     drag_linear: float
+    #: Quadratic body drag ``-c2 |v_rel| v_rel`` [N / (m/s)^2] (``0.5 rho Cd A`` of the frame).
     drag_quadratic: float
+    #: Speed limit used by the controllers and the reference shaper [m/s].
     max_speed: float
+    #: Acceleration limit of the reference shaper [m/s^2].
     max_accel: float
+    #: Tilt limit of the controllers [rad].
     max_tilt: float
+    #: Half-width of the collision box [m] (the body is a flat box ``size x size x size/4``).
     size: float
+    #: ``k_d``: rotor drag (H-force) per rotor per rotor speed per in-plane hub airspeed,
+    #: ``-k_d w_i v_i`` [N / ((rad/s) (m/s))] = [kg/rad]. 0 turns it off.
     rotor_drag: float = 0.0
+    #: ``k_z``: thrust lost per rotor per rotor speed per axial hub airspeed (climb through the
+    #: rotor disc), ``-k_z w_i v_i,z`` [N / ((rad/s) (m/s))]. 0 turns it off.
     rotor_inflow: float = 0.0
+    #: Electrical-to-shaft efficiency of motor and speed controller together [-]: the electrical
+    #: power is ``sum_i k_m w_i^3 / motor_efficiency`` (torque times speed). 1 gives the rotors'
+    #: mechanical power.
     motor_efficiency: float = 1.0
 
     def __post_init__(self) -> None:
@@ -313,24 +296,16 @@ VEHICLES.register("cf2x", CF2X, summary="Crazyflie 2.x, 27 g (public figures)", 
 
 
 class VehicleState(NamedTuple):
-    """Rigid-body state as the simulator reads it from PyBullet.
+    """Rigid-body state as the simulator reads it from PyBullet."""
 
-    Attributes
-    ----------
-    pos : tuple of 3 floats
-        Centre-of-mass position, world ENU [m].
-    vel : tuple of 3 floats
-        Linear velocity, world frame [m/s].
-    quat : tuple of 4 floats
-        Body-to-world attitude quaternion ``(x, y, z, w)``.
-    omega : tuple of 3 floats
-        Angular velocity in the WORLD frame [rad/s] (what ``getBaseVelocity`` returns);
-        use :func:`body_rates` for ``(p, q, r)``.
-    """
-
+    #: Centre-of-mass position, world ENU [m].
     pos: tuple[float, float, float]
+    #: Linear velocity, world frame [m/s].
     vel: tuple[float, float, float]
+    #: Body-to-world attitude quaternion ``(x, y, z, w)``.
     quat: tuple[float, float, float, float]
+    #: Angular velocity in the WORLD frame [rad/s] (what ``getBaseVelocity`` returns); use
+    #: :func:`body_rates` for ``(p, q, r)``.
     omega: tuple[float, float, float]
 
 

@@ -31,21 +31,13 @@ class UnknownNameError(KeyError, ValueError):
 
 @dataclass
 class RegistryEntry(Generic[T]):
-    """One registered name.
+    """One registered name."""
 
-    Attributes
-    ----------
-    name : str
-        The name users type.
-    summary : str
-        One line for help texts and ``uavsim list``.
-    source : str
-        ``"built-in"``, ``"code"`` (registered at run time) or the entry point's
-        distribution.
-    """
-
+    #: The name users type.
     name: str
+    #: One line for help texts and ``uavsim list``.
     summary: str
+    #: ``"built-in"``, ``"code"`` (registered at run time) or the entry point's distribution.
     source: str
     _loader: Callable[[], T] | None = None
     _value: T | None = None

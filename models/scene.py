@@ -19,20 +19,13 @@ __all__ = ["OccluderSpec", "building_mask", "footprint_mask"]
 
 @dataclass(frozen=True)
 class OccluderSpec:
-    """A static box that hides the ground from the camera (a building, tree canopy).
+    """A static box that hides the ground from the camera (a building, tree canopy)."""
 
-    Attributes
-    ----------
-    center_xy : tuple of float
-        Centre of the box's footprint [m], inside the map.
-    size_xyz : tuple of float
-        Box size along x, y, z [m], each ``> 0``.
-    base_z : float
-        Height of the box's bottom face above the ground [m]; ``> 0`` for canopy.
-    """
-
+    #: Centre of the box's footprint [m], inside the map.
     center_xy: tuple[float, float]
+    #: Box size along x, y, z [m], each ``> 0``.
     size_xyz: tuple[float, float, float]
+    #: Height of the box's bottom face above the ground [m]; ``> 0`` for canopy.
     base_z: float = 0.0
 
     @property

@@ -33,6 +33,7 @@ import numpy as np
 
 from uavsim.models.compiled import warmed
 from uavsim.models.grid import Grid, Window, bounding_window
+from uavsim.models.options import check_bounds, check_choice
 
 #: How a visible target in the footprint is detected (see :class:`SensorParams`).
 DETECTION_MODELS = ("certain", "ttpf")
@@ -40,47 +41,32 @@ DETECTION_MODELS = ("certain", "ttpf")
 
 @dataclass(frozen=True)
 class SensorParams:
-    """Parameters of the nadir camera and its score model.
+    """Parameters of the nadir camera and its score model."""
 
-    Attributes
-    ----------
-    fov_deg : float
-        Full field of view [deg], in (0, 180).
-    max_radius_m : float or None
-        Cap on the footprint's ground radius [m]; ``None`` for no cap.
-    pixels : int
-        Pixels across the field of view [-].
-    target_size_m : float
-        Critical dimension of a target [m].
-    n50_pixels : float
-        Pixels across a target for a 50 % task probability [-].
-    mt_factor : float
-        Maximum positive score at perfect image quality [-] (paper: 0.7).
-    mf_factor : float
-        Maximum negative score at perfect image quality [-] (paper: 0.3).
-    sigma_pos_ref_m : float
-        Standard deviation of the position estimate at the reference altitude [m].
-    sigma_pos_ref_altitude_m : float
-        Reference altitude of ``sigma_pos_ref_m`` [m]; the deviation grows linearly
-        with altitude (it scales with the ground sample distance).
-    false_detection_rate : float
-        Expected false detections per observation [1/tick]; 0 means none.
-    detection : str
-        ``"certain"`` (the paper: every visible target in the footprint is detected) or
-        ``"ttpf"``: a visible target is detected with probability ``q(h)``, the
-        Johnson-criteria task probability, so a higher, wider view also misses more.
-    """
-
+    #: Full field of view [deg], in (0, 180).
     fov_deg: float = 90.0
+    #: Cap on the footprint's ground radius [m]; ``None`` for no cap.
     max_radius_m: float | None = None
+    #: Pixels across the field of view [-].
     pixels: int = 1920
+    #: Critical dimension of a target [m].
     target_size_m: float = 2.5
+    #: Pixels across a target for a 50 % task probability [-].
     n50_pixels: float = 8.0
+    #: Maximum positive score at perfect image quality [-] (paper: 0.7).
     mt_factor: float = 0.7
+    #: Maximum negative score at perfect image quality [-] (paper: 0.3).
     mf_factor: float = 0.3
+    #: Standard deviation of the position estimate at the reference altitude [m].
     sigma_pos_ref_m: float = 1.0
+    #: Reference altitude of ``sigma_pos_ref_m`` [m]; the deviation grows linearly with altitude
+    #: (it scales with the ground sample distance).
     sigma_pos_ref_altitude_m: float = 100.0
+    #: Expected false detections per observation [1/tick]; 0 means none.
     false_detection_rate: float = 0.0
+    #: ``"certain"`` (the paper: every visible target in the footprint is detected) or ``"ttpf"``:
+    #: a visible target is detected with probability ``q(h)``, the Johnson-criteria task
+    #: probability, so a higher, wider view also misses more.
     detection: str = "certain"
 
     def __post_init__(self) -> None:
@@ -88,8 +74,7 @@ class SensorParams:
             raise ValueError(f"fov_deg: must be in (0, 180), got {self.fov_deg!r}")
         if self.max_radius_m is not None and not self.max_radius_m > 0:
             raise ValueError(f"max_radius_m: must be > 0 or None, got {self.max_radius_m!r}")
-        if not self.pixels >= 1:
-            raise ValueError(f"pixels: must be >= 1, got {self.pixels!r}")
+        check_bounds(self, pixels=">= 1")
         for name in ("target_size_m", "n50_pixels", "sigma_pos_ref_m", "sigma_pos_ref_altitude_m"):
             value = getattr(self, name)
             if not (value > 0 and math.isfinite(value)):
@@ -98,14 +83,8 @@ class SensorParams:
             value = getattr(self, name)
             if not 0.0 <= value < 1.0:
                 raise ValueError(f"{name}: must be in [0, 1), got {value!r}")
-        if self.detection not in DETECTION_MODELS:
-            raise ValueError(
-                f"detection: must be one of {', '.join(DETECTION_MODELS)}, got {self.detection!r}"
-            )
-        if not self.false_detection_rate >= 0:
-            raise ValueError(
-                f"false_detection_rate: must be >= 0, got {self.false_detection_rate!r}"
-            )
+        check_choice(self, "detection", DETECTION_MODELS)
+        check_bounds(self, false_detection_rate=">= 0")
 
     @property
     def half_fov_rad(self) -> float:
@@ -182,37 +161,27 @@ def _kernels() -> Any:
 
 @dataclass(frozen=True)
 class ScoreWindow:
-    """The soft observation of one sensor at one tick, on a block of the grid.
+    """The soft observation of one sensor at one tick, on a block of the grid."""
 
-    Attributes
-    ----------
-    window : Window
-        Block of the grid the arrays cover.
-    s_t : ndarray, shape window.shape
-        Positive scores in [0, 1).
-    s_f : ndarray, shape window.shape
-        Negative scores in [0, 1); zero wherever ``s_t > 0``.
-    observed : ndarray of bool, shape window.shape
-        Cells the sensor observed this tick (inside the footprint and visible, or
-        given a positive score). The generative process updates only these cells.
-    footprint : ndarray of bool, shape window.shape
-        Cells whose centre lies inside the footprint disc, visible or not.
-    nadir_xy : ndarray, shape (2,)
-        Nadir point [m].
-    radius_m : float
-        Footprint radius [m].
-    positive_windows : tuple of Window
-        Grid blocks holding the positive patches (one per detection), for callers that
-        treat the few positive cells separately.
-    """
-
+    #: Block of the grid the arrays cover.
     window: Window
+    #: Positive scores in [0, 1); an array, shape ``window.shape``.
     s_t: np.ndarray
+    #: Negative scores in [0, 1); zero wherever ``s_t > 0``; an array, shape ``window.shape``.
     s_f: np.ndarray
+    #: Cells the sensor observed this tick (inside the footprint and visible, or given a positive
+    #: score). The generative process updates only these cells; an array of bool, shape
+    #: ``window.shape``.
     observed: np.ndarray
+    #: Cells whose centre lies inside the footprint disc, visible or not; an array of bool, shape
+    #: ``window.shape``.
     footprint: np.ndarray
+    #: Nadir point [m]; an array, shape ``(2,)``.
     nadir_xy: np.ndarray
+    #: Footprint radius [m].
     radius_m: float
+    #: Grid blocks holding the positive patches (one per detection), for callers that treat the few
+    #: positive cells separately.
     positive_windows: tuple[Window, ...] = ()
 
 

@@ -27,20 +27,13 @@ DEFAULT_TARGET_SIZE_M: tuple[float, float, float] = (4.5, 1.8, 1.5)
 
 @dataclass(frozen=True)
 class TargetSpec:
-    """One ground target as given by a scenario.
+    """One ground target as given by a scenario."""
 
-    Attributes
-    ----------
-    start_xy : tuple of float
-        Ground position at ``t = 0`` [m], ENU; must lie inside the map.
-    velocity_xy : tuple of float
-        Constant ground velocity [m/s], ENU. ``(0, 0)`` for a stationary target.
-    size_m : tuple of float
-        Box size (length along the heading, width, height) [m].
-    """
-
+    #: Ground position at ``t = 0`` [m], ENU; must lie inside the map.
     start_xy: tuple[float, float]
+    #: Constant ground velocity [m/s], ENU. ``(0, 0)`` for a stationary target.
     velocity_xy: tuple[float, float] = (0.0, 0.0)
+    #: Box size (length along the heading, width, height) [m].
     size_m: tuple[float, float, float] = DEFAULT_TARGET_SIZE_M
 
     @property
@@ -70,14 +63,9 @@ class MotionModel(Protocol):
 
 @dataclass(frozen=True)
 class Stationary:
-    """A target that does not move.
+    """A target that does not move."""
 
-    Attributes
-    ----------
-    xy : tuple of float
-        Ground position [m].
-    """
-
+    #: Ground position [m].
     xy: tuple[float, float]
 
     def position(self, t_s: float) -> NDArray[np.float64]:
@@ -91,17 +79,11 @@ class Stationary:
 
 @dataclass(frozen=True)
 class StraightLine:
-    """A target moving on a straight line at constant velocity.
+    """A target moving on a straight line at constant velocity."""
 
-    Attributes
-    ----------
-    start_xy : tuple of float
-        Ground position at ``t = 0`` [m].
-    velocity_xy : tuple of float
-        Constant ground velocity [m/s].
-    """
-
+    #: Ground position at ``t = 0`` [m].
     start_xy: tuple[float, float]
+    #: Constant ground velocity [m/s].
     velocity_xy: tuple[float, float]
 
     def position(self, t_s: float) -> NDArray[np.float64]:
@@ -178,17 +160,11 @@ def inside_map(xy: NDArray[np.float64], width_m: float, height_m: float) -> NDAr
 
 @dataclass(frozen=True)
 class TargetStepResult:
-    """What one :meth:`TargetField.step` changed.
+    """What one :meth:`TargetField.step` changed."""
 
-    Attributes
-    ----------
-    t_s : float
-        Time after the step [s].
-    removed : tuple of int
-        Indices of targets that left the map during this step (now removed).
-    """
-
+    #: Time after the step [s].
     t_s: float
+    #: Indices of targets that left the map during this step (now removed).
     removed: tuple[int, ...]
 
 
@@ -202,24 +178,18 @@ class TargetField:
         The ``n`` targets, in scenario order (their index is their identity).
     width_m, height_m : float
         Map size [m]; a target outside ``[0, width) x [0, height)`` is removed.
-
-    Attributes
-    ----------
-    t_s : float
-        Current time [s].
-    positions : ndarray, shape (n, 2)
-        Current ground positions [m]; a removed target keeps its last in-map position
-        (its exit point as far as the tick rate resolves it), which is where the paper's
-        Fig. 7 draws the final '+'.
-    alive : ndarray of bool, shape (n,)
-        False once a target has left the map.
     """
 
     specs: tuple[TargetSpec, ...]
     width_m: float
     height_m: float
+    #: Current time [s].
     t_s: float = 0.0
+    #: Current ground positions [m]; a removed target keeps its last in-map position (its exit
+    #: point as far as the tick rate resolves it), which is where the paper's Fig. 7 draws the
+    #: final '+'; an array, shape ``(n, 2)``.
     positions: NDArray[np.float64] = field(init=False)
+    #: False once a target has left the map; an array of bool, shape ``(n,)``.
     alive: NDArray[np.bool_] = field(init=False)
 
     def __post_init__(self) -> None:

@@ -25,23 +25,15 @@ _FT = 0.3048  # metres per foot (MIL-F-8785C formulas are in feet)
 
 @dataclass(frozen=True)
 class WindModel:
-    """Wind model parameters.
+    """Wind model parameters."""
 
-    Attributes
-    ----------
-    mean : tuple of 3 floats
-        Constant wind velocity, world ENU [m/s].
-    sigma : tuple of 3 floats
-        Gust standard deviation along x, y, z [m/s] (0 disables gusts on that axis).
-    length_scale : tuple of 3 floats
-        Turbulence length scales along x, y, z [m].
-    min_airspeed : float
-        Floor on the speed used for the correlation time ``L / V`` [m/s].
-    """
-
+    #: Constant wind velocity, world ENU [m/s].
     mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: Gust standard deviation along x, y, z [m/s] (0 disables gusts on that axis).
     sigma: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: Turbulence length scales along x, y, z [m].
     length_scale: tuple[float, float, float] = (200.0, 200.0, 50.0)
+    #: Floor on the speed used for the correlation time ``L / V`` [m/s].
     min_airspeed: float = 1.0
 
     def __post_init__(self) -> None:

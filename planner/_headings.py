@@ -72,9 +72,7 @@ class Headings:
         half_cell = 0.5 * view.grid.cell_m
         self.follow_routes(view)
         waypoints = view.positions()
-        for agent in view.agents:
-            if not agent.planned:
-                continue
+        for agent in view.planned_agents():
             k = agent.index
             heading = self._values[k]
             target = goal(agent, heading)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from uavsim.models.grid import Grid
-from uavsim.models.options import take_options
+from uavsim.models.options import check_bounds, take_options
 from uavsim.planner._headings import Headings
 from uavsim.planner.evidence_map import Likelihood
 from uavsim.planner.protocol import AgentView, PlannerView
@@ -47,22 +47,14 @@ __all__ = ["AifOptions", "AifPlanner"]
 
 @dataclass(frozen=True)
 class AifOptions:
-    """Options of the ``aif`` planners.
+    """Options of the ``aif`` planners."""
 
-    Attributes
-    ----------
-    edge_margin_fraction : float
-        Width of the band along the map's edges left out of the argmin, in sensor
-        radii [-], ``>= 0`` (0: the paper's argmin over the whole footprint).
-    """
-
+    #: Width of the band along the map's edges left out of the argmin, in sensor radii [-],
+    #: ``>= 0`` (0: the paper's argmin over the whole footprint).
     edge_margin_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        if not self.edge_margin_fraction >= 0:
-            raise ValueError(
-                f"edge_margin_fraction: must be >= 0, got {self.edge_margin_fraction!r}"
-            )
+        check_bounds(self, edge_margin_fraction=">= 0")
 
 
 class AifPlanner:

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from uavsim.models.grid import Grid
-from uavsim.models.options import NoOptions, take_options
+from uavsim.models.options import NoOptions, check_bounds, take_options
 from uavsim.planner._headings import Headings
 from uavsim.planner.evidence_map import MapView
 from uavsim.planner.protocol import AgentView, PlannerView
@@ -246,9 +246,7 @@ class RandomPlanner:
         """One step toward each agent's random goal, drawing a new one on arrival."""
         grid = view.grid
         waypoints = view.positions()
-        for agent in view.agents:
-            if not agent.planned:
-                continue
+        for agent in view.planned_agents():
             k = agent.index
             goal = self._goals[k]
             near = goal is not None and float(np.hypot(*(goal - agent.position_xy))) <= (
@@ -264,24 +262,15 @@ class RandomPlanner:
 
 @dataclass(frozen=True)
 class GreedyOptions:
-    """Options of the ``greedy`` planner.
+    """Options of the ``greedy`` planner."""
 
-    Attributes
-    ----------
-    reach_factor : float
-        Search radius in sensor radii [-], ``> 0``.
-    lattice_fraction : float
-        Search lattice spacing in sensor radii [-] (at least one cell), ``> 0``.
-    """
-
+    #: Search radius in sensor radii [-], ``> 0``.
     reach_factor: float = 2.0
+    #: Search lattice spacing in sensor radii [-] (at least one cell), ``> 0``.
     lattice_fraction: float = 0.1
 
     def __post_init__(self) -> None:
-        if not self.reach_factor > 0:
-            raise ValueError(f"reach_factor: must be > 0, got {self.reach_factor!r}")
-        if not self.lattice_fraction > 0:
-            raise ValueError(f"lattice_fraction: must be > 0, got {self.lattice_fraction!r}")
+        check_bounds(self, reach_factor="> 0", lattice_fraction="> 0")
 
 
 class GreedyPlanner:

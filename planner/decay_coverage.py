@@ -85,14 +85,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from uavsim.models.grid import Grid
-from uavsim.models.options import take_options
+from uavsim.models.options import check_bounds
 from uavsim.models.scene import footprint_mask
-from uavsim.planner.ground import Ground, GroundCache
+from uavsim.planner.ground import Ground, GroundPlanner
 from uavsim.planner.protocol import AgentView, PlannerView
 from uavsim.planner.sightings import sightings
 
@@ -104,46 +103,37 @@ _BUMP_FLOOR = 1e-3
 
 @dataclass(frozen=True)
 class DecayCoverageOptions:
-    """Options of the ``decay-coverage`` planner.
+    """Options of the ``decay-coverage`` planner."""
 
-    Attributes
-    ----------
-    decay_s : float
-        ``T_d``, the time constant of the information decay [s], ``> 0``.
-    desired_s : float
-        ``C*``, the desired information, in seconds of observation at a footprint's
-        centre [s], ``> 0``.
-    poi_weight : float
-        ``A``, the density of a fresh sighting over that of open ground [-], ``>= 0``.
-    poi_memory_s : float
-        ``T_p``, the time constant of a point of interest's weight [s], ``> 0``.
-    poi_speed_m_s : float
-        ``v``, the speed at which a point of interest's density spreads [m/s], ``>= 0``.
-    lattice_fraction : float
-        Spacing of the information lattice in sensor radii (at least one cell) [-],
-        ``> 0``.
-    stuck_fraction : float
-        A step along the gradient that gains less than this share of a fully deficient
-        footprint's rate counts as a local minimum [-], ``>= 0``.
-    """
-
+    #: ``T_d``, the time constant of the information decay [s], ``> 0``.
     decay_s: float = 30.0
+    #: ``C*``, the desired information, in seconds of observation at a footprint's centre [s],
+    #: ``> 0``.
     desired_s: float = 10.0
+    #: ``A``, the density of a fresh sighting over that of open ground [-], ``>= 0``.
     poi_weight: float = 20.0
+    #: ``T_p``, the time constant of a point of interest's weight [s], ``> 0``.
     poi_memory_s: float = 30.0
+    #: ``v``, the speed at which a point of interest's density spreads [m/s], ``>= 0``.
     poi_speed_m_s: float = 1.5
+    #: Spacing of the information lattice in sensor radii (at least one cell) [-], ``> 0``.
     lattice_fraction: float = 0.1
+    #: A step along the gradient that gains less than this share of a fully deficient footprint's
+    #: rate counts as a local minimum [-], ``>= 0``.
     stuck_fraction: float = 0.02
 
     def __post_init__(self) -> None:
-        for name in ("decay_s", "desired_s", "poi_memory_s", "lattice_fraction"):
-            value = getattr(self, name)
-            if not (value > 0 and math.isfinite(value)):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-        for name in ("poi_weight", "poi_speed_m_s", "stuck_fraction"):
-            value = getattr(self, name)
-            if not (value >= 0 and math.isfinite(value)):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+        positive, non_negative = "finite > 0", "finite >= 0"
+        check_bounds(
+            self,
+            decay_s=positive,
+            desired_s=positive,
+            poi_memory_s=positive,
+            lattice_fraction=positive,
+            poi_weight=non_negative,
+            poi_speed_m_s=non_negative,
+            stuck_fraction=non_negative,
+        )
 
 
 class InformationLattice:
@@ -213,20 +203,13 @@ class InformationLattice:
         self.info[bi, bj] += dt_s * np.where(seen, gain, 0.0)
 
 
-class DecayCoveragePlanner:
-    """Gradient of the decayed-information coverage error, per agent (module docstring).
-
-    Parameters
-    ----------
-    options : DecayCoverageOptions, optional
-        The validated options, or their fields as keywords.
-    """
+class DecayCoveragePlanner(GroundPlanner[DecayCoverageOptions]):
+    """Gradient of the decayed-information coverage error, per agent (module docstring);
+    built as :class:`~uavsim.planner.ground.GroundPlanner` says."""
 
     Options = DecayCoverageOptions
 
-    def __init__(self, options: DecayCoverageOptions | None = None, **fields: Any) -> None:
-        self.options = take_options(DecayCoverageOptions, options, fields)
-        self._ground = GroundCache()
+    def _start_state(self) -> None:
         self.lattice: InformationLattice | None = None
         #: points of interest: [x, y, time of the last sighting]
         self.bumps: list[list[float]] = []

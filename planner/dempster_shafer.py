@@ -109,27 +109,16 @@ def fuse_positive(
     return _fuse_positive_kernel(mt, mf, st)
 
 
-# Documented like fuse_positive: the mirror rule of the other focal element.
 def fuse_negative(
     m_t: np.ndarray, m_f: np.ndarray, s_f: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Dempster combination with a negative observation ``(0, s_f)``, eq. (16)-(17).
 
     ``m_t* = m_t (1 - s_f) / (1 - m_t s_f)`` and
-    ``m_f* = (m_f + s_f (1 - m_t - m_f)) / (1 - m_t s_f)``. A zero score leaves the cell
+    ``m_f* = (m_f + s_f (1 - m_t - m_f)) / (1 - m_t s_f)``: the mirror of
+    :func:`fuse_positive`, with the same arguments and results but the negative scores
+    ``s_f`` in ``[0, 1)`` in place of the positive ones. A zero score leaves the cell
     unchanged.
-
-    Parameters
-    ----------
-    m_t, m_f : ndarray
-        Basic beliefs (any equal shape).
-    s_f : ndarray, same shape
-        Negative scores in ``[0, 1)``.
-
-    Returns
-    -------
-    m_t, m_f : ndarray
-        New arrays.
     """
     mt, mf = check_masses(m_t, m_f)
     sf = check_score("s_f", s_f, mt.shape)

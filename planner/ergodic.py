@@ -60,14 +60,13 @@ Pure numpy; no PyBullet.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from uavsim.models.grid import Grid
-from uavsim.models.options import take_options
+from uavsim.models.options import check_choice
 from uavsim.planner.ergodic_metric import CosineBasis, feedback, ground_density
-from uavsim.planner.ground import Ground, GroundCache
+from uavsim.planner.ground import Ground, GroundPlanner
 from uavsim.planner.protocol import PlannerView
 
 __all__ = ["DENSITIES", "ErgodicOptions", "ErgodicPlanner"]
@@ -78,19 +77,13 @@ DENSITIES = ("uniform", "evidence")
 
 @dataclass(frozen=True)
 class ErgodicOptions:
-    """Options of the ``ergodic`` planner.
+    """Options of the ``ergodic`` planner."""
 
-    Attributes
-    ----------
-    n_modes : int
-        ``K``, the cosine modes per axis [-], ``>= 2``.
-    density : str
-        ``"uniform"``: the uniform density on the unbuilt ground (the paper's uniform
-        coverage); ``"evidence"``: the evidence map's belief of a target, renormalised
-        at every tick (an extension).
-    """
-
+    #: ``K``, the cosine modes per axis [-], ``>= 2``.
     n_modes: int = 10
+    #: ``"uniform"``: the uniform density on the unbuilt ground (the paper's uniform coverage);
+    #: ``"evidence"``: the evidence map's belief of a target, renormalised at every tick (an
+    #: extension).
     density: str = "uniform"
 
     def __post_init__(self) -> None:
@@ -98,26 +91,16 @@ class ErgodicOptions:
             int(self.n_modes) == self.n_modes and self.n_modes >= 2
         ):
             raise ValueError(f"n_modes: must be an integer >= 2, got {self.n_modes!r}")
-        if self.density not in DENSITIES:
-            raise ValueError(
-                f"density: must be one of {', '.join(DENSITIES)}, got {self.density!r}"
-            )
+        check_choice(self, "density", DENSITIES)
 
 
-class ErgodicPlanner:
-    """Spectral multiscale coverage: each agent a step along ``-B_j`` (module docstring).
-
-    Parameters
-    ----------
-    options : ErgodicOptions, optional
-        The validated options, or their fields as keywords.
-    """
+class ErgodicPlanner(GroundPlanner[ErgodicOptions]):
+    """Spectral multiscale coverage: each agent a step along ``-B_j`` (module docstring);
+    built as :class:`~uavsim.planner.ground.GroundPlanner` says."""
 
     Options = ErgodicOptions
 
-    def __init__(self, options: ErgodicOptions | None = None, **fields: Any) -> None:
-        self.options = take_options(ErgodicOptions, options, fields)
-        self._ground = GroundCache()
+    def _start_state(self) -> None:
         self._basis: CosineBasis | None = None
         self._sum = np.zeros((0, 0))
         self._samples = 0

@@ -17,13 +17,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 from uavsim.models.grid import Grid
+from uavsim.models.options import take_options
 from uavsim.models.scene import OccluderSpec, building_mask
 
-__all__ = ["Ground", "GroundCache"]
+__all__ = ["Ground", "GroundCache", "GroundPlanner"]
 
 #: Headings tried on each side of a blocked step before giving up, 15 degrees apart.
 _TURNS = 12
@@ -174,3 +176,28 @@ class GroundCache:
             g = Ground(grid, occ)
             self._ground = g
         return g
+
+
+OptionsT = TypeVar("OptionsT")
+
+
+class GroundPlanner(Generic[OptionsT]):
+    """Base of the planners of the literature: built from their options dataclass (the
+    class attribute ``Options``), they read the ground through one :class:`GroundCache`.
+
+    Parameters
+    ----------
+    options : the class's ``Options``, optional
+        The validated options (as the registry hands them over), or their fields as
+        keywords.
+    """
+
+    Options: type[Any]
+
+    def __init__(self, options: OptionsT | None = None, **fields: Any) -> None:
+        self.options: OptionsT = take_options(self.Options, options, fields)
+        self._ground = GroundCache()
+        self._start_state()
+
+    def _start_state(self) -> None:
+        """Set the planner's own state before its first :meth:`reset` (subclasses)."""

@@ -64,13 +64,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from uavsim.models.grid import Grid
-from uavsim.models.options import take_options
-from uavsim.planner.ground import Ground, GroundCache
+from uavsim.models.options import check_bounds
+from uavsim.planner.ground import Ground, GroundPlanner
 from uavsim.planner.patrol import tile_centres
 from uavsim.planner.protocol import PlannerView
 from uavsim.planner.sightings import sightings
@@ -80,29 +79,19 @@ __all__ = ["ImportanceMap", "ImportanceOptions", "ImportancePlanner"]
 
 @dataclass(frozen=True)
 class ImportanceOptions:
-    """Options of the ``importance`` planner.
+    """Options of the ``importance`` planner."""
 
-    Attributes
-    ----------
-    spacing_factor : float
-        Largest tile edge of the grid points in sensor radii [-], ``> 0``.
-    detection_gain : float
-        Importance added by each visit with a detection [-], ``>= 0``.
-    suspicion_gain : float
-        Importance added while a point is suspected [-], ``>= 0``.
-    """
-
+    #: Largest tile edge of the grid points in sensor radii [-], ``> 0``.
     spacing_factor: float = 1.6
+    #: Importance added by each visit with a detection [-], ``>= 0``.
     detection_gain: float = 4.0
+    #: Importance added while a point is suspected [-], ``>= 0``.
     suspicion_gain: float = 1.0
 
     def __post_init__(self) -> None:
         if not (self.spacing_factor > 0 and math.isfinite(self.spacing_factor)):
             raise ValueError(f"spacing_factor: must be > 0, got {self.spacing_factor!r}")
-        for name in ("detection_gain", "suspicion_gain"):
-            value = getattr(self, name)
-            if not (value >= 0 and math.isfinite(value)):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+        check_bounds(self, detection_gain="finite >= 0", suspicion_gain="finite >= 0")
 
 
 class ImportanceMap:
@@ -222,20 +211,13 @@ class ImportanceMap:
         self._visiting = visited
 
 
-class ImportancePlanner:
-    """Toward a neighbouring grid point drawn by importance times idle time (module doc).
-
-    Parameters
-    ----------
-    options : ImportanceOptions, optional
-        The validated options, or their fields as keywords.
-    """
+class ImportancePlanner(GroundPlanner[ImportanceOptions]):
+    """Toward a neighbouring grid point drawn by importance times idle time (module doc);
+    built as :class:`~uavsim.planner.ground.GroundPlanner` says."""
 
     Options = ImportanceOptions
 
-    def __init__(self, options: ImportanceOptions | None = None, **fields: Any) -> None:
-        self.options = take_options(ImportanceOptions, options, fields)
-        self._ground = GroundCache()
+    def _start_state(self) -> None:
         self.points: ImportanceMap | None = None
         self._goals: list[tuple[int, int] | None] = []
         self._rng = np.random.default_rng(0)

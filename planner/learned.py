@@ -60,14 +60,9 @@ SHIPPED = "shipped"
 
 @dataclass(frozen=True)
 class LearnedOptions:
-    """Options of the ``learned`` planner.
+    """Options of the ``learned`` planner."""
 
-    Attributes
-    ----------
-    policy : str
-        Path of a policy file (``.npz``), or ``"shipped"``: the package's own.
-    """
-
+    #: Path of a policy file (``.npz``), or ``"shipped"``: the package's own.
     policy: str = SHIPPED
 
 
@@ -120,22 +115,17 @@ class MlpPolicy:
 
 @dataclass(frozen=True)
 class LoadedPolicy:
-    """A policy file's content.
+    """A policy file's content."""
 
-    Attributes
-    ----------
-    path : Path
-    network : MlpPolicy
-    obs : PolicyObsParams
-    n_headings : int
-    meta : dict
-        The whole ``meta`` record (training command, steps, ...).
-    """
-
+    #: The file it was read from.
     path: Path
+    #: The network's weights, ready for numpy inference.
     network: MlpPolicy
+    #: The sizes of the observation the network was trained on.
     obs: PolicyObsParams
+    #: How many headings the action chooses from.
     n_headings: int
+    #: The whole ``meta`` record (training command, steps, ...).
     meta: dict[str, Any]
 
 

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from uavsim.models.grid import Grid
-from uavsim.models.options import take_options
+from uavsim.models.options import check_bounds, take_options
 from uavsim.planner.baselines import _assign, carrot, tile_map
 from uavsim.planner.protocol import AgentView, PlannerView
 from uavsim.planner.stencil import disc_sum
@@ -170,21 +170,15 @@ class Tour:
 
 @dataclass(frozen=True)
 class PatrolOptions:
-    """Options of the ``cyclic`` and ``partition`` patrols.
+    """Options of the ``cyclic`` and ``partition`` patrols."""
 
-    Attributes
-    ----------
-    spacing_factor : float
-        Largest lattice tile edge in sensor radii [-], ``> 0``; 2 puts the tour's lanes
-        one footprint apart (the band between them is then seen only at the edge of the
-        footprint), the default 1.6 overlaps neighbouring lanes a little.
-    """
-
+    #: Largest lattice tile edge in sensor radii [-], ``> 0``; 2 puts the tour's lanes one
+    #: footprint apart (the band between them is then seen only at the edge of the footprint), the
+    #: default 1.6 overlaps neighbouring lanes a little.
     spacing_factor: float = 1.6
 
     def __post_init__(self) -> None:
-        if not self.spacing_factor > 0:
-            raise ValueError(f"spacing_factor: must be > 0, got {self.spacing_factor!r}")
+        check_bounds(self, spacing_factor="> 0")
 
 
 class _TourFollower:
@@ -318,32 +312,18 @@ class PartitionPatrolPlanner(_TourPatrol):
 
 @dataclass(frozen=True)
 class FrontierOptions:
-    """Options of the ``frontier`` planner.
+    """Options of the ``frontier`` planner."""
 
-    Attributes
-    ----------
-    memory_s : float
-        ``T``, the time after which a cell seen once is worth ``1 - 1/e`` of a cell never
-        seen [s], ``> 0``.
-    lattice_fraction : float
-        Spacing of the candidate goals and of the value samples in sensor radii [-],
-        ``> 0``.
-    switch_factor : float
-        A new goal replaces the current one when its score is this many times higher
-        [-], ``>= 1``.
-    """
-
+    #: ``T``, the time after which a cell seen once is worth ``1 - 1/e`` of a cell never seen [s],
+    #: ``> 0``.
     memory_s: float = 60.0
+    #: Spacing of the candidate goals and of the value samples in sensor radii [-], ``> 0``.
     lattice_fraction: float = 0.25
+    #: A new goal replaces the current one when its score is this many times higher [-], ``>= 1``.
     switch_factor: float = 1.5
 
     def __post_init__(self) -> None:
-        if not self.memory_s > 0:
-            raise ValueError(f"memory_s: must be > 0, got {self.memory_s!r}")
-        if not self.lattice_fraction > 0:
-            raise ValueError(f"lattice_fraction: must be > 0, got {self.lattice_fraction!r}")
-        if not self.switch_factor >= 1:
-            raise ValueError(f"switch_factor: must be >= 1, got {self.switch_factor!r}")
+        check_bounds(self, memory_s="> 0", lattice_fraction="> 0", switch_factor=">= 1")
 
 
 class FrontierPlanner:

@@ -65,27 +65,18 @@ __all__ = [
 
 @dataclass(frozen=True)
 class PolicyObsParams:
-    """Sizes of a learned policy's observation.
+    """Sizes of a learned policy's observation."""
 
-    Attributes
-    ----------
-    local_px : int
-        ``L``, pixels along each side of the local window [-], odd, ``>= 3``.
-    local_radii : float
-        ``h``, half-width of the local window in footprint radii [-], ``> 0``.
-    global_px : int
-        ``G``, blocks along each side of the global map [-], ``>= 2``.
-    stale_s : float
-        ``T_stale``, the time unseen at which a cell's staleness saturates [s], ``> 0``.
-    speed_m_s : float
-        The speed that scales the velocity entries of the state [m/s], ``> 0`` (a
-        planner does not know the vehicle's limit; 15 m/s is above every preset's).
-    """
-
+    #: ``L``, pixels along each side of the local window [-], odd, ``>= 3``.
     local_px: int = 11
+    #: ``h``, half-width of the local window in footprint radii [-], ``> 0``.
     local_radii: float = 2.5
+    #: ``G``, blocks along each side of the global map [-], ``>= 2``.
     global_px: int = 8
+    #: ``T_stale``, the time unseen at which a cell's staleness saturates [s], ``> 0``.
     stale_s: float = 60.0
+    #: The speed that scales the velocity entries of the state [m/s], ``> 0`` (a planner does not
+    #: know the vehicle's limit; 15 m/s is above every preset's).
     speed_m_s: float = 15.0
 
     def __post_init__(self) -> None:

@@ -43,45 +43,31 @@ __all__ = ["AgentView", "Planner", "PlannerView"]
 
 @dataclass(frozen=True)
 class AgentView:
-    """One agent as a planner sees it at a tick.
+    """One agent as a planner sees it at a tick."""
 
-    Attributes
-    ----------
-    index : int
-        Agent index (the order of the scenario's agents).
-    position_xy : ndarray, shape (2,)
-        Horizontal position at the tick's observation [m].
-    altitude_m : float
-        Height above the ground at the tick's observation [m].
-    scores : ScoreWindow
-        The agent's observation of this tick: its footprint (``window``,
-        ``footprint`` mask, ``observed`` mask, ``nadir_xy``, ``radius_m``) and scores.
-        An agent that sees nothing (off the map, crashed) has an empty window and
-        ``radius_m = 0``.
-    argmin_xy : ndarray, shape (2,)
-        Centre of the cell of least free energy in its own footprint [m]; NaN when the
-        footprint held no observed cell.
-    argmin_f : float
-        ``F`` there [nats]; ``inf`` when there was none.
-    step_m : float
-        The waypoint step of this agent [m]: the scenario's ``planner.step_m``, or half
-        its sensor radius.
-    planned : bool
-        ``False`` while the agent flies its pre-programmed waypoints (the planner's
-        waypoint for it is ignored this tick).
-    route_heading : ndarray, shape (2,), or None
-        While not ``planned``: the unit vector toward the pre-programmed waypoint it
-        flies to (``None`` when it is exactly there, or when ``planned``).
-    """
-
+    #: Agent index (the order of the scenario's agents).
     index: int
+    #: Horizontal position at the tick's observation [m]; an array, shape ``(2,)``.
     position_xy: np.ndarray
+    #: Height above the ground at the tick's observation [m].
     altitude_m: float
+    #: The agent's observation of this tick: its footprint (``window``, ``footprint`` mask,
+    #: ``observed`` mask, ``nadir_xy``, ``radius_m``) and scores. An agent that sees nothing (off
+    #: the map, crashed) has an empty window and ``radius_m = 0``.
     scores: ScoreWindow
+    #: Centre of the cell of least free energy in its own footprint [m]; NaN when the footprint
+    #: held no observed cell; an array, shape ``(2,)``.
     argmin_xy: np.ndarray
+    #: ``F`` there [nats]; ``inf`` when there was none.
     argmin_f: float
+    #: The waypoint step of this agent [m]: the scenario's ``planner.step_m``, or half its sensor
+    #: radius.
     step_m: float
+    #: ``False`` while the agent flies its pre-programmed waypoints (the planner's waypoint for it
+    #: is ignored this tick).
     planned: bool = True
+    #: While not ``planned``: the unit vector toward the pre-programmed waypoint it flies to
+    #: (``None`` when it is exactly there, or when ``planned``); an array, shape ``(2,)``.
     route_heading: np.ndarray | None = None
 
     @property
@@ -92,41 +78,27 @@ class AgentView:
 
 @dataclass(frozen=True)
 class PlannerView:
-    """Everything a planner may read at one tick.
+    """Everything a planner may read at one tick."""
 
-    Attributes
-    ----------
-    map : MapView
-        The evidence map after this tick's fusion (read-only).
-    agents : tuple of AgentView
-        Every agent, in agent order.
-    tick : int
-        Planner ticks done so far, this one included (1 at the first call).
-    time_s : float
-        Mission time of this tick's observation [s].
-    dt_s : float
-        Planner period [s].
-    rate_hz : float
-        Planner rate [Hz] (``1 / dt_s``, as the scenario gives it).
-    min_separation_m : float
-        Distance the mission keeps between agents' waypoints [m] (0: none).
-    arrival_radius_m : float
-        Distance at which a waypoint counts as reached [m].
-    occluders : tuple of OccluderSpec
-        The static occluders (buildings, canopy) the scene declares, for planners that
-        reason about what can be seen; empty when none are declared (a planner must not
-        assume that the scene has none: it may also learn visibility from the
-        observations, :attr:`AgentView.scores`).
-    """
-
+    #: The evidence map after this tick's fusion (read-only).
     map: MapView
+    #: Every agent, in agent order.
     agents: tuple[AgentView, ...]
+    #: Planner ticks done so far, this one included (1 at the first call).
     tick: int
+    #: Mission time of this tick's observation [s].
     time_s: float
+    #: Planner period [s].
     dt_s: float
+    #: Planner rate [Hz] (``1 / dt_s``, as the scenario gives it).
     rate_hz: float
+    #: Distance the mission keeps between agents' waypoints [m] (0: none).
     min_separation_m: float = 0.0
+    #: Distance at which a waypoint counts as reached [m].
     arrival_radius_m: float = 5.0
+    #: The static occluders (buildings, canopy) the scene declares, for planners that reason about
+    #: what can be seen; empty when none are declared (a planner must not assume that the scene has
+    #: none: it may also learn visibility from the observations, :attr:`AgentView.scores`).
     occluders: tuple[OccluderSpec, ...] = ()
 
     @property
@@ -142,6 +114,11 @@ class PlannerView:
     def positions(self) -> np.ndarray:
         """Every agent's horizontal position [m], shape (n_agents, 2) (a new array)."""
         return np.array([a.position_xy for a in self.agents], dtype=float).reshape(-1, 2)
+
+    def planned_agents(self) -> list[AgentView]:
+        """The agents whose waypoint the planner chooses this tick (:attr:`AgentView.planned`),
+        in agent order."""
+        return [agent for agent in self.agents if agent.planned]
 
 
 @runtime_checkable

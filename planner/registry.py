@@ -60,18 +60,12 @@ ENTRY_POINT_GROUP = "uavsim.planners"
 
 @dataclass(frozen=True)
 class PlannerFactory:
-    """How to build a planner.
+    """How to build a planner."""
 
-    Attributes
-    ----------
-    make : callable
-        ``make(**options) -> Planner``.
-    options : type or None
-        A dataclass of the options (validation and defaults), or ``None``: options are
-        checked against the keyword parameters of ``make``.
-    """
-
+    #: ``make(**options) -> Planner``.
     make: Callable[..., Any]
+    #: A dataclass of the options (validation and defaults), or ``None``: options are checked
+    #: against the keyword parameters of ``make``.
     options: type | None = None
 
 

@@ -34,7 +34,6 @@ __all__ = [
     "RouteStep",
     "TeamRules",
     "deconflict",
-    "plan_team",
     "team_view",
     "team_waypoints",
     "waypoint_step",
@@ -145,31 +144,21 @@ class PreprogrammedRoutes:
 
 @dataclass(frozen=True)
 class TeamRules:
-    """How a team's waypoints are made at every tick of a mission (constant over it).
+    """How a team's waypoints are made at every tick of a mission (constant over it)."""
 
-    Attributes
-    ----------
-    dt_s : float
-        Planner period [s].
-    rate_hz : float
-        Planner rate [Hz] (``1 / dt_s``, as the scenario gives it).
-    step_m : float or None
-        Waypoint step of every agent [m]; ``None``: each agent's
-        :func:`waypoint_step` from its footprint radius.
-    min_separation_m : float
-        Deconfliction distance [m] (0: none).
-    arrival_radius_m : float
-        Distance at which a waypoint counts as reached [m].
-    occluders : tuple of OccluderSpec
-        The scene's static occluders, passed on in the view
-        (:attr:`uavsim.planner.protocol.PlannerView.occluders`).
-    """
-
+    #: Planner period [s].
     dt_s: float
+    #: Planner rate [Hz] (``1 / dt_s``, as the scenario gives it).
     rate_hz: float
+    #: Waypoint step of every agent [m]; ``None``: each agent's :func:`waypoint_step` from its
+    #: footprint radius.
     step_m: float | None = None
+    #: Deconfliction distance [m] (0: none).
     min_separation_m: float = 0.0
+    #: Distance at which a waypoint counts as reached [m].
     arrival_radius_m: float = 5.0
+    #: The scene's static occluders, passed on in the view
+    #: (:attr:`uavsim.planner.protocol.PlannerView.occluders`).
     occluders: tuple[OccluderSpec, ...] = ()
 
 
@@ -305,25 +294,6 @@ def team_waypoints(
     if view.min_separation_m > 0 and n > 1:
         waypoints = deconflict(waypoints, view.min_separation_m, grid)
     return waypoints
-
-
-# team_view's parameters and the planner: it forwards them (a convenience, one call).
-def plan_team(
-    planner: Planner,
-    evidence_map: EvidenceMap,
-    scores: Sequence[ScoreWindow],
-    positions_xy: np.ndarray,
-    routes: PreprogrammedRoutes,
-    rules: TeamRules,
-    *,
-    time_s: float,
-    heights_m: Sequence[float] | None = None,
-) -> np.ndarray:
-    """:func:`team_view` then :func:`team_waypoints`: one tick's waypoints [m], (n, 2)."""
-    view, route = team_view(
-        evidence_map, scores, positions_xy, routes, rules, time_s=time_s, heights_m=heights_m
-    )
-    return team_waypoints(planner, view, route)
 
 
 def deconflict(

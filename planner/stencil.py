@@ -50,36 +50,30 @@ class Stencil:
 
     Attributes
     ----------
-    shape : tuple of int
-        ``(rows, cols)``.
-    topology : str
-        ``"square"`` or ``"hex"``.
-    n_neighbours : ndarray of int, shape (rows, cols)
-        In-map neighbour count ``N`` of each cell.
-    n_interior : int
-        ``N`` of the interior cells (8 or 6).
     ring_rows, ring_cols : ndarray of int, shape (n_ring,)
         Row and column of each outer-ring cell.
-    ring_flat : ndarray of int, shape (n_ring,)
-        Flat indices of the outer-ring cells.
-    ring_members : ndarray of int, shape (n_ring, K)
-        Flat indices of each ring cell's neighbourhood (itself first); unused entries
-        repeat the cell's own index and are masked out by ``ring_valid``.
-    ring_valid : ndarray of bool, shape (n_ring, K)
-        Which entries of ``ring_members`` are real in-map members.
-    ring_weight : ndarray, shape (n_ring,)
-        ``1 / (N + 1)`` of each ring cell.
     """
 
+    #: ``(rows, cols)``.
     shape: tuple[int, int]
+    #: ``"square"`` or ``"hex"``.
     topology: str
+    #: In-map neighbour count ``N`` of each cell; an array of int, shape ``(rows, cols)``.
     n_neighbours: np.ndarray
+    #: ``N`` of the interior cells (8 or 6).
     n_interior: int
     ring_rows: np.ndarray
     ring_cols: np.ndarray
+    #: Flat indices of the outer-ring cells; an array of int, shape ``(n_ring,)``.
     ring_flat: np.ndarray
+    #: Flat indices of each ring cell's neighbourhood (itself first); unused entries repeat the
+    #: cell's own index and are masked out by ``ring_valid``; an array of int, shape
+    #: ``(n_ring, K)``.
     ring_members: np.ndarray
+    #: Which entries of ``ring_members`` are real in-map members; an array of bool, shape
+    #: ``(n_ring, K)``.
     ring_valid: np.ndarray
+    #: ``1 / (N + 1)`` of each ring cell; an array, shape ``(n_ring,)``.
     ring_weight: np.ndarray
 
     @property

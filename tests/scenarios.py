@@ -6,6 +6,13 @@ from typing import Any
 
 from uavsim.scenario import Scenario, parse_scenario
 
+#: Settings of a 25 m/s east wind for 6 s: it blows an agent off the map within seconds.
+WIND_OFF_THE_MAP: dict[str, Any] = {
+    "timing.duration_s": 6.0,
+    "wind.enabled": True,
+    "wind.mean_xy": [25.0, 0.0],
+}
+
 #: Three agents (one on a pre-programmed route) and two targets (one moving) on a
 #: 120 x 80 m map, flown by ``efe``; ``duration_s`` is filled in by :func:`trio`.
 TRIO = """

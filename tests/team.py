@@ -2,20 +2,29 @@
 
 ``Team(grid, planner, n_agents).tick([(position_xy, scores), ...])`` does what one
 mission tick does between sensing and control: the map update, then
-:func:`uavsim.planner.routing.plan_team` (routes, the planner, clipping, deconfliction).
+:func:`plan_team` (routes, the planner, clipping, deconfliction).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from uavsim.models.grid import Grid
 from uavsim.models.sensor import ScoreWindow
 from uavsim.planner import EvidenceMap, Likelihood, PreprogrammedRoutes
-from uavsim.planner.routing import TeamRules, plan_team
+from uavsim.planner.protocol import Planner
+from uavsim.planner.routing import TeamRules, team_view, team_waypoints
+
+
+def plan_team(planner: Planner, *view_args: Any, **view_kwargs: Any) -> np.ndarray:
+    """:func:`~uavsim.planner.routing.team_view` (its arguments) then
+    :func:`~uavsim.planner.routing.team_waypoints`: one tick's waypoints [m], (n, 2)."""
+    view, route = team_view(*view_args, **view_kwargs)
+    return team_waypoints(planner, view, route)
 
 
 @dataclass

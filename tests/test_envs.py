@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
-from scenarios import trio
+from scenarios import WIND_OFF_THE_MAP, trio
 
 import uavsim.envs
 from uavsim.cli import main
@@ -480,13 +480,7 @@ def test_an_agent_blown_off_the_map_terminates_its_episode() -> None:
 
 
 def test_a_lost_swarm_agent_is_removed_and_never_revived() -> None:
-    scenario = trio(
-        **{
-            "timing.duration_s": 6.0,
-            "wind.enabled": True,
-            "wind.mean_xy": [25.0, 0.0],
-        }
-    )
+    scenario = trio(**WIND_OFF_THE_MAP)
     env = ReconParallelEnv(scenario, action="continuous")
     env.reset()
     gone: set[str] = set()

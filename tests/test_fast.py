@@ -223,6 +223,13 @@ def _check_fused(got, ref, observed, what):
     _close(gF, rF, atol=ATOL_F, mask=observed, what=f"{what} F")
 
 
+def _map_case(seed, shape, prior_max):
+    """A seeded generator, then masses and a prior in ``[0, prior_max)`` drawn from it."""
+    rng = np.random.default_rng(seed)
+    mt, mf = _masses(rng, shape)
+    return rng, mt, mf, rng.uniform(0, prior_max, shape)
+
+
 def _scores(rng, shape, observed_frac=0.8):
     s_f = rng.uniform(0.0, 0.95, shape)
     s_f.flat[:12] = 10.0 ** -np.arange(1, 13)  # tiny scores: no cancellation allowed
@@ -304,10 +311,8 @@ def test_lone_cell_with_certain_target_mass(pignistic):
 
 @pytest.mark.parametrize("pignistic", [True, False])
 def test_block_arguments_restrict_the_update(pignistic):
-    rng = np.random.default_rng(9)
     shape = (30, 40)
-    mt, mf = _masses(rng, shape)
-    prior = rng.uniform(0, 0.5, shape)
+    rng, mt, mf, prior = _map_case(9, shape, 0.5)
     s_f, observed = _scores(rng, shape, 0.9)
     region = (4, 19, 7, 33)
     got = _fast_step(mt, mf, prior, s_f, observed, pignistic, region=region)
@@ -323,10 +328,8 @@ def test_block_arguments_restrict_the_update(pignistic):
 
 @pytest.mark.parametrize("pignistic", [True, False])
 def test_s_f_none_derives_the_score_from_keep_bit_for_bit(pignistic):
-    rng = np.random.default_rng(13)
     shape = (20, 30)
-    mt, mf = _masses(rng, shape)
-    prior = rng.uniform(0, 0.3, shape)
+    rng, mt, mf, prior = _map_case(13, shape, 0.3)
     keep = np.where(rng.random(shape) < 0.8, rng.uniform(0.05, 1.0, shape), 1.0)
     observed = keep < 1.0
     s_f = np.subtract(1.0, keep)  # as the planner computes it

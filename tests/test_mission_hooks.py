@@ -7,13 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scenarios
+from team import plan_team
 
 from uavsim.mission.loop import Mission
 from uavsim.planner.efe import EfePlanner
 from uavsim.planner.routing import (
     PreprogrammedRoutes,
     TeamRules,
-    plan_team,
     team_view,
     team_waypoints,
 )

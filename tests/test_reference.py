@@ -111,14 +111,9 @@ def test_a_field_without_an_entry_or_a_unit_stops_the_generator() -> None:
 
     @dataclasses.dataclass(frozen=True)
     class Bad:
-        """A table.
+        """A table."""
 
-        Attributes
-        ----------
-        speed_m_s : float
-            How fast, but no unit.
-        """
-
+        #: How fast, but no unit.
         speed_m_s: float = 1.0
         undocumented: int = 2
 

@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("gymnasium")
 
-from tests.scenarios import trio
+from tests.scenarios import WIND_OFF_THE_MAP, trio
 from uavsim.envs import ReconEnv, ReconParallelEnv
 from uavsim.planner.baselines import LawnmowerPlanner
 from uavsim.planner.policy_obs import monitorable_mask
@@ -51,14 +51,7 @@ def test_the_unmonitored_reward_is_the_teams() -> None:
 
 def test_a_lost_agent_is_charged_the_worst_penalty_of_every_tick_left() -> None:
     # a 25 m/s wind blows the vehicle, started near the east edge, off the map
-    windy = _quick(
-        **{
-            "timing.duration_s": 6.0,
-            "wind.enabled": True,
-            "wind.mean_xy": [25.0, 0.0],
-            "agents.start_xy": [110.0, 40.0],
-        }
-    )
+    windy = _quick(**WIND_OFF_THE_MAP, **{"agents.start_xy": [110.0, 40.0]})
     env = ReconEnv(windy, action="continuous")
     env.reset(seed=1)
     total, steps, terminated = 0.0, 0, False

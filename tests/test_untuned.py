@@ -18,7 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from team import Team
+from team import Team, plan_team
 
 import uavsim.sim._pybullet  # noqa: F401
 from uavsim.mission.loop import run_mission
@@ -28,7 +28,7 @@ from uavsim.models.sensor import SensorParams, observation_scores
 from uavsim.planner.aif import AifPlanner
 from uavsim.planner.efe import EfePlanner
 from uavsim.planner.protocol import AgentView, PlannerView
-from uavsim.planner.routing import TeamRules, plan_team
+from uavsim.planner.routing import TeamRules
 from uavsim.scenario.generate import generate_family
 
 

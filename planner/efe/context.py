@@ -26,35 +26,23 @@ MT_FLOOR = 1e-4
 
 @dataclass
 class TickContext:
-    """The state every agent's scores read at one tick.
+    """The state every agent's scores read at one tick."""
 
-    Attributes
-    ----------
-    options : EfeOptions
-        The planner's options.
-    evidence : MapView
-        The map after this tick's fusion.
-    tick : int
-        Planner ticks done (the map's tick).
-    rate_hz : float
-        Planner rate [Hz].
-    positions : ndarray, shape (n_agents, 2)
-        The team's positions [m] (NaN rows for unknown ones).
-    visibility : Visibility
-        The cells' predicted visibility.
-    compiled : bool
-        Score with the compiled kernels (``False``: numpy, their oracle).
-    cache : dict
-        What is computed once per view, by key.
-    """
-
+    #: The planner's options.
     options: EfeOptions
+    #: The map after this tick's fusion.
     evidence: MapView
+    #: Planner ticks done (the map's tick).
     tick: int
+    #: Planner rate [Hz].
     rate_hz: float
+    #: The team's positions [m] (NaN rows for unknown ones); an array, shape ``(n_agents, 2)``.
     positions: np.ndarray
+    #: The cells' predicted visibility.
     visibility: Visibility
+    #: Score with the compiled kernels (``False``: numpy, their oracle).
     compiled: bool = True
+    #: What is computed once per view, by key.
     cache: dict[tuple[Any, ...], Any] = field(default_factory=dict)
 
     def cells_above_floor(self, m_t: np.ndarray) -> np.ndarray:

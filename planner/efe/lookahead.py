@@ -68,21 +68,14 @@ __all__ = ["Branches", "Weights", "extend", "horizon_ahead", "team_looks"]
 
 @dataclass(frozen=True)
 class Weights:
-    """How the terms of ``G`` are weighted by the priority ``rho`` in [0, 1].
+    """How the terms of ``G`` are weighted by the priority ``rho`` in [0, 1]."""
 
-    Attributes
-    ----------
-    epistemic : float
-        ``w_E = 2 (1 - rho)``, on the information gain [-].
-    pragmatic : float
-        ``w_P = 2 rho``, on the expected confirmed detections (already times the target
-        preference) [-].
-    horizon : float
-        ``w_E lambda``, on the horizon term [-].
-    """
-
+    #: ``w_E = 2 (1 - rho)``, on the information gain [-].
     epistemic: float
+    #: ``w_P = 2 rho``, on the expected confirmed detections (already times the target preference)
+    #: [-].
     pragmatic: float
+    #: ``w_E lambda``, on the horizon term [-].
     horizon: float
 
     def scaled(self, factor: float) -> Weights:
@@ -98,25 +91,17 @@ class Weights:
 
 @dataclass
 class Branches:
-    """The kept branches of one agent's search.
+    """The kept branches of one agent's search."""
 
-    Attributes
-    ----------
-    first : ndarray of int, shape (B,)
-        The first-move policy of each branch.
-    nadirs : ndarray, shape (B, d, 2)
-        The nadirs of each branch so far [m].
-    value : ndarray, shape (B,)
-        ``-G`` of each branch so far [nats].
-    ahead : ndarray, shape (B,)
-        The weighted horizon term from each branch's last nadir [nats]: the estimate of
-        what lies beyond it, by which the search ranks and prunes branches (a branch
-        toward far, long-unseen land is not pruned for its first steps' smaller value).
-    """
-
+    #: The first-move policy of each branch; an array of int, shape ``(B,)``.
     first: np.ndarray
+    #: The nadirs of each branch so far [m]; an array, shape ``(B, d, 2)``.
     nadirs: np.ndarray
+    #: ``-G`` of each branch so far [nats]; an array, shape ``(B,)``.
     value: np.ndarray
+    #: The weighted horizon term from each branch's last nadir [nats]: the estimate of what lies
+    #: beyond it, by which the search ranks and prunes branches (a branch toward far, long-unseen
+    #: land is not pruned for its first steps' smaller value); an array, shape ``(B,)``.
     ahead: np.ndarray
 
     @property

@@ -5,79 +5,59 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from uavsim.models.options import check_bounds
+
 __all__ = ["EfeOptions"]
 
 
 @dataclass(frozen=True)
 class EfeOptions:
-    """Options of the ``efe`` planner (a scenario's ``[planner.options]`` table).
+    """Options of the ``efe`` planner (a scenario's ``[planner.options]`` table)."""
 
-    Attributes
-    ----------
-    n_headings : int
-        Number of candidate headings ``K`` [-], ``>= 2``.
-    target_preference : float
-        ``c``, the preference for a detection over none [nats], ``>= 0``.
-    lattice_fraction : float
-        Epistemic lattice spacing in sensor radii [-] (at least one cell), ``> 0``.
-    step_fractions : tuple of float
-        Step lengths of the policies as fractions of the waypoint step [-], distinct,
-        each in ``[0, 1]``; 0 is the hover policy (one policy), any other fraction gives
-        ``K`` (one per heading). The first ``K`` policies are those of the first fraction.
-    memory_s : float or None
-        ``T``, the time constant of the state-transition model [s], ``> 0``; ``None``:
-        the observing agent's sensor radius in cells, in ticks (20 s in the built-in
-        scenarios).
-    forgetting : bool
-        ``False`` keeps evidence for ever (``T`` infinite); ``memory_s`` must then be
-        unset.
-    occlusion : bool
-        ``True``: the predicted footprint sees a cell only as far as it is visible
-        (the declared occluders' footprints never; other cells by the visibility
-        learned from the observations, see the module docstring). ``False``: every
-        cell of the disc is predicted visible.
-    horizon_weight : float
-        ``lambda``, weight of the discounted value beyond the next footprint (the
-        horizon term, see the module docstring) [-], ``>= 0``; 0 is the one-step rule.
-    horizon_fraction : float
-        ``L``, the distance over which that value is discounted by ``1/e``, in sensor
-        radii [-], ``> 0``.
-    horizon_memory_s : float
-        ``T_h``, the time constant of the staleness in the horizon term [s], ``> 0``.
-    priority : float
-        ``rho``, the one knob between coverage and targets [-], in ``[0, 1]``: the weight
-        ``2 (1 - rho)`` on the information gain and the horizon term, ``2 rho`` on the
-        target preference's term (:mod:`uavsim.planner.efe.lookahead`). 0: coverage
-        alone (the agents never linger on a target); 1: targets alone (with no target
-        believed, every move is worth the same and the agent keeps its heading);
-        ``1/2``: the unweighted sum; the default 0.7 leans to the targets.
-    depth : int
-        ``H``, the moves of a plan [-], ``>= 1``; 1 is the one-step rule.
-    beam : int
-        Branches kept at each depth of the search [-], ``>= 1``.
-    lookahead_headings : int
-        ``K'``, the headings of the later moves (full steps) [-], ``>= 2``.
-    discount : float
-        ``gamma``, a plan's step ``d`` weighs ``gamma^(d-1)`` (normalised) [-], in ``(0, 1]``.
-    """
-
+    #: Number of candidate headings ``K`` [-], ``>= 2``.
     n_headings: int = 16
+    #: ``c``, the preference for a detection over none [nats], ``>= 0``.
     target_preference: float = 45.0
+    #: Epistemic lattice spacing in sensor radii [-] (at least one cell), ``> 0``.
     lattice_fraction: float = 0.1
+    #: Step lengths of the policies as fractions of the waypoint step [-], distinct, each in
+    #: ``[0, 1]``; 0 is the hover policy (one policy), any other fraction gives ``K`` (one per
+    #: heading). The first ``K`` policies are those of the first fraction.
     step_fractions: tuple[float, ...] = (1.0, 0.5, 0.25, 0.0)
+    #: ``T``, the time constant of the state-transition model [s], ``> 0``; ``None``: the observing
+    #: agent's sensor radius in cells, in ticks (20 s in the built-in scenarios).
     memory_s: float | None = None
+    #: ``False`` keeps evidence for ever (``T`` infinite); ``memory_s`` must then be unset.
     forgetting: bool = True
+    #: ``True``: the predicted footprint sees a cell only as far as it is visible (the declared
+    #: occluders' footprints never; other cells by the visibility learned from the observations,
+    #: see the module docstring). ``False``: every cell of the disc is predicted visible.
     occlusion: bool = True
+    #: ``lambda``, weight of the discounted value beyond the next footprint (the horizon term, see
+    #: the module docstring) [-], ``>= 0``; 0 is the one-step rule.
     horizon_weight: float = 0.5
+    #: ``L``, the distance over which that value is discounted by ``1/e``, in sensor radii [-],
+    #: ``> 0``.
     horizon_fraction: float = 2.0
+    #: ``T_h``, the time constant of the staleness in the horizon term [s], ``> 0``.
     horizon_memory_s: float = 60.0
     # chosen on the tuning missions (seeds 1001-1004 of the seven families, depth 3):
     # 0.7 held targets longer than 0.5 on six of them (patrol-wide 0.088 -> 0.138,
     # town-low 0.124 -> 0.231) for at most 0.9 s more mean idleness
+    #: ``rho``, the one knob between coverage and targets [-], in ``[0, 1]``: the weight
+    #: ``2 (1 - rho)`` on the information gain and the horizon term, ``2 rho`` on the target
+    #: preference's term (:mod:`uavsim.planner.efe.lookahead`). 0: coverage alone (the agents never
+    #: linger on a target); 1: targets alone (with no target believed, every move is worth the same
+    #: and the agent keeps its heading); ``1/2``: the unweighted sum; the default 0.7 leans to the
+    #: targets.
     priority: float = 0.7
+    #: ``H``, the moves of a plan [-], ``>= 1``; 1 is the one-step rule.
     depth: int = 3
+    #: Branches kept at each depth of the search [-], ``>= 1``.
     beam: int = 6
+    #: ``K'``, the headings of the later moves (full steps) [-], ``>= 2``.
     lookahead_headings: int = 8
+    #: ``gamma``, a plan's step ``d`` weighs ``gamma^(d-1)`` (normalised) [-], in ``(0, 1]``.
     discount: float = 1.0
 
     def __post_init__(self) -> None:
@@ -85,10 +65,7 @@ class EfeOptions:
         if isinstance(n, bool) or not isinstance(n, int | float) or int(n) != n or n < 2:
             raise ValueError(f"n_headings: must be an integer >= 2, got {n!r}")
         object.__setattr__(self, "n_headings", int(n))
-        if not self.target_preference >= 0:
-            raise ValueError(f"target_preference: must be >= 0, got {self.target_preference!r}")
-        if not self.lattice_fraction > 0:
-            raise ValueError(f"lattice_fraction: must be > 0, got {self.lattice_fraction!r}")
+        check_bounds(self, target_preference=">= 0", lattice_fraction="> 0")
         try:
             fractions = tuple(float(f) for f in self.step_fractions)
         except (TypeError, ValueError):
@@ -105,12 +82,7 @@ class EfeOptions:
             raise ValueError(f"memory_s: must be > 0 or unset, got {self.memory_s!r}")
         if not self.forgetting and self.memory_s is not None:
             raise ValueError("memory_s: has no effect with forgetting = false; remove one of them")
-        if not self.horizon_weight >= 0:
-            raise ValueError(f"horizon_weight: must be >= 0, got {self.horizon_weight!r}")
-        if not self.horizon_fraction > 0:
-            raise ValueError(f"horizon_fraction: must be > 0, got {self.horizon_fraction!r}")
-        if not self.horizon_memory_s > 0:
-            raise ValueError(f"horizon_memory_s: must be > 0, got {self.horizon_memory_s!r}")
+        check_bounds(self, horizon_weight=">= 0", horizon_fraction="> 0", horizon_memory_s="> 0")
         if not 0.0 < self.discount <= 1.0:
             raise ValueError(f"discount: must be in (0, 1], got {self.discount!r}")
         if not 0.0 <= self.priority <= 1.0:

@@ -10,7 +10,7 @@ earlier ones chose to go.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -27,6 +27,16 @@ from uavsim.planner.efe.visibility import Visibility
 from uavsim.planner.protocol import AgentView, PlannerView
 
 __all__ = ["EfePlanner"]
+
+
+_T = TypeVar("_T")
+
+
+def _after_reset(value: _T | None) -> _T:
+    """``value``, which :meth:`EfePlanner.reset` sets: an error if it has not run."""
+    if value is None:
+        raise RuntimeError("EfePlanner: call reset() before planning")
+    return value
 
 
 class EfePlanner:
@@ -124,19 +134,13 @@ class EfePlanner:
     @property
     def lattice(self) -> FootprintLattice:
         """The footprint lattice (its geometry cache)."""
-        if self._lattice is None:
-            raise RuntimeError("EfePlanner: call reset() before planning")
-        return self._lattice
+        return _after_reset(self._lattice)
 
     def _require_visibility(self) -> Visibility:
-        if self._visibility is None:
-            raise RuntimeError("EfePlanner: call reset() before planning")
-        return self._visibility
+        return _after_reset(self._visibility)
 
     def _grid_of(self) -> Grid:
-        if self._grid is None:
-            raise RuntimeError("EfePlanner: call reset() before planning")
-        return self._grid
+        return _after_reset(self._grid)
 
     def _context(self) -> TickContext:
         if self._ctx is None:

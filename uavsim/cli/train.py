@@ -67,7 +67,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-#: the options that decide a training run, in the order the recorded command lists them
+#: the options that decide a training run (fields of TrainOptions), in the order the
+#: recorded command lists them
 _RECORDED = (
     "steps", "families", "seeds", "workers", "lanes", "n_steps", "batch_size",
     "learning_rate", "gamma", "ent_coef", "seed", "reward", "checkpoint_every",
@@ -94,22 +95,10 @@ def run_command(args: argparse.Namespace) -> int:
     families = tuple(f.strip() for f in args.families.split(",") if f.strip())
     if args.lanes < 1:
         raise ConfigError(f"--lanes: must be >= 1, got {args.lanes}")
-    options = TrainOptions(
-        steps=args.steps,
-        families=families,
-        seeds=seeds,
-        lanes=args.lanes,
-        workers=args.workers,
-        n_steps=args.n_steps,
-        batch_size=args.batch_size,
-        learning_rate=args.learning_rate,
-        gamma=args.gamma,
-        ent_coef=args.ent_coef,
-        seed=args.seed,
-        checkpoint_every=max(1, args.checkpoint_every),
-        torch_threads=args.torch_threads,
-        reward=args.reward,
-    )
+    # the recorded options are TrainOptions' fields under the same names
+    recorded = {name: getattr(args, name) for name in _RECORDED}
+    recorded.update(families=families, seeds=seeds, checkpoint_every=max(1, args.checkpoint_every))
+    options = TrainOptions(**recorded)
     command = _command(args)
     summary = train(
         options,

@@ -23,23 +23,15 @@ _ZERO3 = (0.0, 0.0, 0.0)
 
 
 class Setpoint(NamedTuple):
-    """A tracking reference.
+    """A tracking reference."""
 
-    Attributes
-    ----------
-    pos : tuple of 3 floats
-        Position, world ENU [m].
-    vel : tuple of 3 floats
-        Velocity feedforward, world [m/s] (zero for a plain position setpoint).
-    acc : tuple of 3 floats
-        Acceleration feedforward, world [m/s^2].
-    yaw : float
-        Heading [rad].
-    """
-
+    #: Position, world ENU [m].
     pos: tuple[float, float, float]
+    #: Velocity feedforward, world [m/s] (zero for a plain position setpoint).
     vel: tuple[float, float, float] = _ZERO3
+    #: Acceleration feedforward, world [m/s^2].
     acc: tuple[float, float, float] = _ZERO3
+    #: Heading [rad].
     yaw: float = 0.0
 
 
@@ -50,19 +42,13 @@ class CompiledForm:
     A built-in controller hands this over through ``compiled_form()`` and takes its state
     back through ``load_compiled_state(state)``, so the compiled loop never reads a
     controller's attributes.
-
-    Attributes
-    ----------
-    mode : str
-        Which compiled law flies it: ``"pid"`` or ``"lqr"``.
-    constants : tuple of float
-        Everything the law needs that flying does not change, in the kernel's order.
-    state : tuple of float
-        Integrators and memories, in the kernel's order.
     """
 
+    #: Which compiled law flies it: ``"pid"`` or ``"lqr"``.
     mode: str
+    #: Everything the law needs that flying does not change, in the kernel's order.
     constants: tuple[float, ...]
+    #: Integrators and memories, in the kernel's order.
     state: tuple[float, ...]
 
 

@@ -62,36 +62,29 @@ class LQRWeights:
         Position error weights [1/m^2].
     vel_xy, vel_z : float
         Velocity error weights [1/(m/s)^2].
-    att : float
-        Roll/pitch weight [1/rad^2].
-    yaw : float
-        Yaw weight [1/rad^2].
-    rate : float
-        Roll/pitch rate weight [1/(rad/s)^2].
-    yaw_rate : float
-        Yaw-rate weight [1/(rad/s)^2].
     int_xy, int_z : float
         Position-error integral weights [1/(m s)^2] (used with integral action).
-    thrust : float
-        Thrust deviation weight, per unit weight^2 [1/(N/W)^2] (scaled by ``1/(m g)^2``).
-    torque : float
-        Roll/pitch torque weight, per unit of ``J`` [1/(rad/s^2)^2] (scaled by ``1/I^2``).
-    yaw_torque : float
-        Yaw torque weight, per unit of ``Izz`` [1/(rad/s^2)^2].
     """
 
     pos_xy: float = 1.0
     pos_z: float = 4.0
     vel_xy: float = 8.0
     vel_z: float = 1.0
+    #: Roll/pitch weight [1/rad^2].
     att: float = 1.0
+    #: Yaw weight [1/rad^2].
     yaw: float = 1.0
+    #: Roll/pitch rate weight [1/(rad/s)^2].
     rate: float = 0.25
+    #: Yaw-rate weight [1/(rad/s)^2].
     yaw_rate: float = 0.1
     int_xy: float = 0.2
     int_z: float = 1.0
+    #: Thrust deviation weight, per unit weight^2 [1/(N/W)^2] (scaled by ``1/(m g)^2``).
     thrust: float = 20.0
+    #: Roll/pitch torque weight, per unit of ``J`` [1/(rad/s^2)^2] (scaled by ``1/I^2``).
     torque: float = 0.002
+    #: Yaw torque weight, per unit of ``Izz`` [1/(rad/s^2)^2].
     yaw_torque: float = 0.02
 
 

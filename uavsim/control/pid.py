@@ -62,28 +62,6 @@ class PIDGains:
         Velocity I gains [1/s^2].
     vel_d_xy, vel_d_z : float
         Velocity D gains [-] (on measured velocity).
-    vel_i_max : float
-        Integrator clamp [m/s^2].
-    att_p : float
-        Tilt P gain [1/s].
-    yaw_p : float
-        Yaw P gain [1/s].
-    rate_p : float
-        Roll/pitch rate P gain [1/s].
-    rate_i : float
-        Roll/pitch rate I gain [1/s^2].
-    rate_d : float
-        Roll/pitch rate D gain [-].
-    rate_i_max : float
-        Rate integrator clamp [rad/s^2].
-    yaw_rate_p : float
-        Yaw-rate P gain [1/s].
-    max_rate : float
-        Roll/pitch rate command limit [rad/s].
-    max_yaw_rate : float
-        Yaw-rate command limit [rad/s].
-    max_climb : float
-        Vertical speed limit [m/s].
     """
 
     pos_p_xy: float = 1.2
@@ -94,16 +72,27 @@ class PIDGains:
     vel_i_z: float = 2.0
     vel_d_xy: float = 0.0
     vel_d_z: float = 0.0
+    #: Integrator clamp [m/s^2].
     vel_i_max: float = 3.0
+    #: Tilt P gain [1/s].
     att_p: float = 10.0
+    #: Yaw P gain [1/s].
     yaw_p: float = 2.5
+    #: Roll/pitch rate P gain [1/s].
     rate_p: float = 28.0
+    #: Roll/pitch rate I gain [1/s^2].
     rate_i: float = 4.0
+    #: Roll/pitch rate D gain [-].
     rate_d: float = 0.0
+    #: Rate integrator clamp [rad/s^2].
     rate_i_max: float = 3.0
+    #: Yaw-rate P gain [1/s].
     yaw_rate_p: float = 8.0
+    #: Roll/pitch rate command limit [rad/s].
     max_rate: float = 4.0
+    #: Yaw-rate command limit [rad/s].
     max_yaw_rate: float = 1.5
+    #: Vertical speed limit [m/s].
     max_climb: float = 3.0
 
 

@@ -20,24 +20,16 @@ __all__ = ["CONTROLLERS", "ControllerKind", "controller_class", "make_controller
 
 @dataclass(frozen=True)
 class ControllerKind:
-    """A registered controller.
+    """A registered controller."""
 
-    Attributes
-    ----------
-    cls : type
-        The controller class, built as ``cls(params, **options)``.
-    table : str
-        Name of its tuning table in scenarios and tune configs (``"gains"``,
-        ``"weights"``): ``[controller.NAME.TABLE]``.
-    tuning : type
-        The frozen dataclass of that table.
-    defaults : mapping of str to tuning
-        Default tuning per vehicle preset name.
-    """
-
+    #: The controller class, built as ``cls(params, **options)``.
     cls: type
+    #: Name of its tuning table in scenarios and tune configs (``"gains"``, ``"weights"``):
+    #: ``[controller.NAME.TABLE]``.
     table: str
+    #: The frozen dataclass of that table.
     tuning: type
+    #: Default tuning per vehicle preset name.
     defaults: Mapping[str, Any]
 
 

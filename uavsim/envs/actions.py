@@ -109,15 +109,12 @@ class ContinuousMoves:
 
 #: Action models by name; each is built as ``cls(efe_options)``.
 ACTIONS: Registry[type] = Registry("action")
-ACTIONS.register(
-    "discrete",
-    DiscreteMoves,
-    summary="the efe planner's candidate moves (headings x step fractions, and hover)",
-    source="built-in",
-)
-ACTIONS.register(
-    "continuous",
-    ContinuousMoves,
-    summary="a waypoint displacement in Box(-1, 1, (2,)) times the step",
-    source="built-in",
-)
+for _name, _cls, _summary in (
+    (
+        "discrete",
+        DiscreteMoves,
+        "the efe planner's candidate moves (headings x step fractions, and hover)",
+    ),
+    ("continuous", ContinuousMoves, "a waypoint displacement in Box(-1, 1, (2,)) times the step"),
+):
+    ACTIONS.register(_name, _cls, summary=_summary, source="built-in")

@@ -70,22 +70,14 @@ PEAK_BELIEF = 0.05
 
 @dataclass(frozen=True)
 class ObservationParams:
-    """Size and format of the observations.
+    """Size and format of the observations."""
 
-    Attributes
-    ----------
-    size_px : int
-        ``S``, pixels along each side of the window [-], ``>= 8``.
-    window_m : float or None
-        Requested extent of the window [m], ``> 0``; ``None``: four sensor radii at the
-        agent's nominal altitude. The extent used is ``S k cell_m`` (see the module
-        docstring).
-    dtype : str
-        ``"float32"`` (values in ``[0, 1]``) or ``"uint8"`` (``[0, 255]``).
-    """
-
+    #: ``S``, pixels along each side of the window [-], ``>= 8``.
     size_px: int = 64
+    #: Requested extent of the window [m], ``> 0``; ``None``: four sensor radii at the agent's
+    #: nominal altitude. The extent used is ``S k cell_m`` (see the module docstring).
     window_m: float | None = None
+    #: ``"float32"`` (values in ``[0, 1]``) or ``"uint8"`` (``[0, 255]``).
     dtype: str = "float32"
 
     def __post_init__(self) -> None:
@@ -106,12 +98,11 @@ class Peaks:
     ----------
     rows, cols : ndarray of int, shape (n,)
         Their cell indices.
-    belief : ndarray of float32, shape (n,)
-        Their pignistic probability ``(1 + m_t - m_f) / 2``.
     """
 
     rows: np.ndarray
     cols: np.ndarray
+    #: Their pignistic probability ``(1 + m_t - m_f) / 2``; an array, shape ``(n,)``.
     belief: np.ndarray
 
 

@@ -320,27 +320,18 @@ class UnmonitoredReward:
 
 #: Rewards by name; each is built as ``cls(efe_options)``. The first is the default.
 REWARDS: Registry[Any] = Registry("reward")
-REWARDS.register(
-    "unmonitored",
-    UnmonitoredReward,
-    summary="minus the share of the area left unmonitored, by staleness (team; Chen et al.)",
-    source="built-in",
-)
-REWARDS.register(
-    "efe",
-    EfeReward,
-    summary="information gain + target preference of the footprint reached [nats/cell]",
-    source="built-in",
-)
-REWARDS.register(
-    "coverage",
-    CoverageReward,
-    summary="share of the map first observed (team)",
-    source="built-in",
-)
-REWARDS.register(
-    "hold",
-    HoldReward,
-    summary="share of the targets on the map held (team)",
-    source="built-in",
-)
+for _name, _cls, _summary in (
+    (
+        "unmonitored",
+        UnmonitoredReward,
+        "minus the share of the area left unmonitored, by staleness (team; Chen et al.)",
+    ),
+    (
+        "efe",
+        EfeReward,
+        "information gain + target preference of the footprint reached [nats/cell]",
+    ),
+    ("coverage", CoverageReward, "share of the map first observed (team)"),
+    ("hold", HoldReward, "share of the targets on the map held (team)"),
+):
+    REWARDS.register(_name, _cls, summary=_summary, source="built-in")

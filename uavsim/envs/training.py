@@ -79,25 +79,16 @@ __all__ = [
 
 @dataclass(frozen=True)
 class TrainingConfig:
-    """The training configuration.
+    """The training configuration."""
 
-    Attributes
-    ----------
-    cell_m : float
-        Learning cell [m], ``> 0`` (the scenario's cell when that is coarser).
-    n_headings : int
-        Headings of the moves [-], ``>= 2`` (the actions: ``Discrete(n_headings)``).
-    obs : PolicyObsParams
-        The observation's sizes.
-    reward : str
-        ``"unmonitored"``: the team penalty (every agent gets it); ``"refresh"``: each
-        agent's own part of its decrease, the staleness its look reset (see
-        :meth:`TrainingMission.step`).
-    """
-
+    #: Learning cell [m], ``> 0`` (the scenario's cell when that is coarser).
     cell_m: float = 10.0
+    #: Headings of the moves [-], ``>= 2`` (the actions: ``Discrete(n_headings)``).
     n_headings: int = 8
+    #: The observation's sizes.
     obs: PolicyObsParams = field(default_factory=PolicyObsParams)
+    #: ``"unmonitored"``: the team penalty (every agent gets it); ``"refresh"``: each agent's own
+    #: part of its decrease, the staleness its look reset (see :meth:`TrainingMission.step`).
     reward: str = "refresh"
 
     def __post_init__(self) -> None:
@@ -277,23 +268,20 @@ class LaneStep:
 
     Attributes
     ----------
-    obs : ndarray of float32, shape (slots, size)
-        The next observations (a lane whose episode ended: its new episode's first).
     rewards : ndarray of float32, shape (slots,)
-    dones : ndarray of bool, shape (slots,)
-        The slot's episode ended at this step (always by the time limit).
-    final : dict of int to ndarray
-        For each slot whose episode ended: its episode's last observation.
-    returns : list of float
-        For each episode that ended, the mean over its ticks of the team's
-        ``-unmonitored_share`` (Chen et al.'s reward per tick, whatever the training
-        reward).
     """
 
+    #: The next observations (a lane whose episode ended: its new episode's first); an array, shape
+    #: ``(slots, size)``.
     obs: np.ndarray
     rewards: np.ndarray
+    #: The slot's episode ended at this step (always by the time limit); an array of bool, shape
+    #: ``(slots,)``.
     dones: np.ndarray
+    #: For each slot whose episode ended: its episode's last observation.
     final: dict[int, np.ndarray]
+    #: For each episode that ended, the mean over its ticks of the team's ``-unmonitored_share``
+    #: (Chen et al.'s reward per tick, whatever the training reward).
     returns: list[float]
 
 

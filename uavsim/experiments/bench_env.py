@@ -79,37 +79,24 @@ from uavsim.experiments.env_cases import CASES, INDEPENDENT, SPEEDUPS, TRAINING
 
 @dataclass(frozen=True)
 class EnvBenchResult:
-    """Steps per second of one case.
+    """Steps per second of one case."""
 
-    Attributes
-    ----------
-    case : str
-        A name of :data:`CASES`.
-    steps : int
-        Steps timed per run.
-    steps_per_s : float
-        Median over the runs [1/s].
-    runs : tuple of float
-        Every run's steps per second [1/s].
-    cpu_steps_per_s : float
-        Median over the runs of steps per second of the process's CPU time [1/s]: what
-        the machine would give idle (close to ``steps_per_s`` when it is).
-    ms_per_step : float
-        ``1000 / steps_per_s`` [ms].
-    breakdown_ms : dict of str to float
-        Mean time per step of each part (:func:`profile_case`) [ms]; empty if not
-        profiled.
-    load : tuple of float
-        One-minute load average before and after the case [-].
-    """
-
+    #: A name of :data:`CASES`.
     case: str
+    #: Steps timed per run.
     steps: int
+    #: Median over the runs [1/s].
     steps_per_s: float
+    #: Every run's steps per second [1/s].
     runs: tuple[float, ...]
+    #: Median over the runs of steps per second of the process's CPU time [1/s]: what the machine
+    #: would give idle (close to ``steps_per_s`` when it is).
     cpu_steps_per_s: float
+    #: ``1000 / steps_per_s`` [ms].
     ms_per_step: float
+    #: Mean time per step of each part (:func:`profile_case`) [ms]; empty if not profiled.
     breakdown_ms: dict[str, float] = field(default_factory=dict)
+    #: One-minute load average before and after the case [-].
     load: tuple[float, float] = (0.0, 0.0)
 
     def as_dict(self) -> dict[str, Any]:

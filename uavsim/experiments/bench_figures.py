@@ -45,18 +45,13 @@ FIGURES_LIMIT_S = 2.0
 
 @dataclass(frozen=True)
 class Timing:
-    """Repeated times of one thing.
+    """Repeated times of one thing."""
 
-    Attributes
-    ----------
-    wall_s, cpu_s : float
-        Median wall-clock and CPU time [s].
-    runs_s : tuple of float
-        Every wall-clock time [s].
-    """
-
+    #: Median wall-clock time [s].
     wall_s: float
+    #: Median CPU time [s].
     cpu_s: float
+    #: Every wall-clock time [s].
     runs_s: tuple[float, ...]
 
     @classmethod
@@ -75,33 +70,26 @@ class FiguresBenchResult:
 
     Attributes
     ----------
-    scenario : str
-        The scenario flown.
-    duration_s : float or None
-        Its duration when overridden [s]; ``None``: the scenario's own.
-    repeats : int
-        Fresh processes of each kind [-].
     run, no_figures : Timing
         ``uavsim run`` with and without figures, the whole process.
-    imported : Timing
-        Importing the figures package (and matplotlib) in a fresh process that has
-        flown the mission.
-    written : Timing
-        Writing the figures there, after the import.
-    files : int
-        Figure files one such process wrote [-].
-    load : tuple of float or None
-        One-minute load average before and after [-].
     """
 
+    #: The scenario flown.
     scenario: str
+    #: Its duration when overridden [s]; ``None``: the scenario's own.
     duration_s: float | None
+    #: Fresh processes of each kind [-].
     repeats: int
     run: Timing
     no_figures: Timing
+    #: Importing the figures package (and matplotlib) in a fresh process that has flown the
+    #: mission.
     imported: Timing
+    #: Writing the figures there, after the import.
     written: Timing
+    #: Figure files one such process wrote [-].
     files: int
+    #: One-minute load average before and after [-].
     load: tuple[float | None, float | None]
 
     @property

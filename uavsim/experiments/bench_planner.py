@@ -9,9 +9,9 @@ separately from building the sensor scores.
 
 Phases (medians, ms): ``diffusion`` (eq. 12-13, :meth:`EvidenceMap.start_diffusion`),
 ``fusion_and_f`` (the rest of :meth:`EvidenceMap.update`: fusion, Bayes, free energy,
-argmin F per footprint) and ``waypoints`` (:func:`uavsim.planner.routing.plan_team`:
-routes, the planner, clipping, deconfliction). With ``threads = 1`` (one core) the
-three run in order and the tick is their sum. With ``threads >= 2`` (the default of
+argmin F per footprint) and ``waypoints`` (:func:`uavsim.planner.routing.team_view` and
+``team_waypoints``: routes, the planner, clipping, deconfliction). With ``threads = 1``
+(one core) the three run in order and the tick is their sum. With ``threads >= 2`` (the default of
 ``uavsim bench planner``, as of ``uavsim run``) the next tick's diffusion is started
 right after the waypoints, in worker threads, and overlaps the building of the next
 tick's scores, as it overlaps the physics in a mission: ``diffusion`` is then only the
@@ -44,7 +44,7 @@ from uavsim.models.grid import Grid
 from uavsim.models.sensor import SensorParams, footprint_radius, observation_scores, position_sigma
 from uavsim.planner.evidence_map import EvidenceMap, Likelihood
 from uavsim.planner.registry import PLANNERS, UnknownNameError, make_planner
-from uavsim.planner.routing import PreprogrammedRoutes, TeamRules, plan_team
+from uavsim.planner.routing import PreprogrammedRoutes, TeamRules, team_view, team_waypoints
 
 #: Blocks of reference and planner ticks (the reference is timed in between).
 _ROUNDS = 3
@@ -215,9 +215,10 @@ def run_planner_bench(
             t2 = time.perf_counter()
             evidence.update(observations)
             t3 = time.perf_counter()
-            waypoints = plan_team(
-                rule, evidence, observations, positions, routes, rules, time_s=tick / 5.0
+            view, route = team_view(
+                evidence, observations, positions, routes, rules, time_s=tick / 5.0
             )
+            waypoints = team_waypoints(rule, view, route)
             if pipelined:
                 evidence.start_diffusion()  # overlaps the next tick's scores
             t4 = time.perf_counter()
@@ -255,26 +256,17 @@ def run_planner_bench(
 
 @dataclass(frozen=True)
 class PlannerCase:
-    """One planner's figures in :func:`run_planner_cases`.
+    """One planner's figures in :func:`run_planner_cases`."""
 
-    Attributes
-    ----------
-    planner : str
-        The planner's name.
-    ms_per_tick_median : float
-        Median over the rounds of each round's median tick [ms].
-    rounds_ms : tuple of float
-        Each round's median tick [ms], in round order.
-    waypoints_ms_median : float
-        Median over the rounds of the ``waypoints`` phase [ms].
-    ratio : float
-        ``ms_per_tick_median`` over the first planner's [-].
-    """
-
+    #: The planner's name.
     planner: str
+    #: Median over the rounds of each round's median tick [ms].
     ms_per_tick_median: float
+    #: Each round's median tick [ms], in round order.
     rounds_ms: tuple[float, ...]
+    #: Median over the rounds of the ``waypoints`` phase [ms].
     waypoints_ms_median: float
+    #: ``ms_per_tick_median`` over the first planner's [-].
     ratio: float
 
     def as_dict(self) -> dict[str, object]:

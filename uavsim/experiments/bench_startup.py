@@ -45,16 +45,14 @@ class StartupResult:
 
     Attributes
     ----------
-    launcher : tuple of str
-        How ``uavsim`` was started (the console script, or ``python -m uavsim``).
-    repeats : int
-        Timed runs per command line [-].
     median_s, max_s : dict of str to float
         Per command line (``"uavsim run --help"``), the median and the largest wall-clock
         time of the timed runs [s].
     """
 
+    #: How ``uavsim`` was started (the console script, or ``python -m uavsim``).
     launcher: tuple[str, ...]
+    #: Timed runs per command line [-].
     repeats: int
     median_s: dict[str, float]
     max_s: dict[str, float]
@@ -107,22 +105,15 @@ def time_command(argv: Sequence[str], repeats: int) -> list[float]:
 
 @dataclass(frozen=True)
 class TimedRun:
-    """One run of a command in a fresh process.
+    """One run of a command in a fresh process."""
 
-    Attributes
-    ----------
-    wall_s : float
-        Wall-clock time from start to exit [s].
-    cpu_s : float
-        CPU time of the process, user and system, all its threads and children [s]
-        (NaN where the OS does not tell): on a busy machine, closer than ``wall_s`` to
-        what the run would take on an idle one.
-    stdout : str
-        What it printed (empty unless asked for).
-    """
-
+    #: Wall-clock time from start to exit [s].
     wall_s: float
+    #: CPU time of the process, user and system, all its threads and children [s] (NaN where the OS
+    #: does not tell): on a busy machine, closer than ``wall_s`` to what the run would take on an
+    #: idle one.
     cpu_s: float
+    #: What it printed (empty unless asked for).
     stdout: str = ""
 
 

@@ -43,23 +43,15 @@ DEFAULT_PRIORITIES: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 @dataclass(frozen=True)
 class ParetoResult:
-    """What :func:`run_pareto` wrote.
+    """What :func:`run_pareto` wrote."""
 
-    Attributes
-    ----------
-    out_dir : Path
-        The folder.
-    points : tuple of ParetoPoint
-        The knob's points (by priority), then the other planners'.
-    table : str
-        ``pareto.md``'s table.
-    failed : int
-        Runs that failed (reported, left out of the points).
-    """
-
+    #: The folder.
     out_dir: Path
+    #: The knob's points (by priority), then the other planners'.
     points: tuple[ParetoPoint, ...]
+    #: ``pareto.md``'s table.
     table: str
+    #: Runs that failed (reported, left out of the points).
     failed: int
 
 

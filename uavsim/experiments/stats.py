@@ -42,13 +42,12 @@ class Spread:
     ----------
     median, q25, q75 : float
         NaN for an empty sample.
-    n : int
-        Values in the sample (missing ones left out).
     """
 
     median: float
     q25: float
     q75: float
+    #: Values in the sample (missing ones left out).
     n: int
 
 
@@ -99,18 +98,16 @@ class Interval:
 
     Attributes
     ----------
-    value : float
-        The statistic on the sample (NaN for an empty sample).
     lo, hi : float
         2.5th and 97.5th percentiles of the statistic over bootstrap resamples (equal to
         ``value`` for a single value).
-    n : int
-        Values in the sample.
     """
 
+    #: The statistic on the sample (NaN for an empty sample).
     value: float
     lo: float
     hi: float
+    #: Values in the sample.
     n: int
 
 

@@ -63,21 +63,14 @@ STUDY_METRICS: dict[str, str] = {
 
 @dataclass(frozen=True)
 class StudyResult:
-    """Outcome of :func:`run_study`.
+    """Outcome of :func:`run_study`."""
 
-    Attributes
-    ----------
-    rows : list of dict
-        One per altitude: ``altitude_m``, ``footprint_radius_m``, ``image_quality``,
-        ``runs`` and, per metric ``M``, ``M_median``, ``M_q25``, ``M_q75``.
-    table : str
-        The markdown table.
-    out_dir : Path
-        The study folder.
-    """
-
+    #: One per altitude: ``altitude_m``, ``footprint_radius_m``, ``image_quality``, ``runs`` and,
+    #: per metric ``M``, ``M_median``, ``M_q25``, ``M_q75``.
     rows: list[dict[str, Any]]
+    #: The markdown table.
     table: str
+    #: The study folder.
     out_dir: Path
 
 

@@ -28,26 +28,17 @@ HOLD, IDLE = "target_hold_fraction", "mean_idleness_s"
 
 @dataclass(frozen=True)
 class ParetoPoint:
-    """One arm's point of the trade-off.
+    """One arm's point of the trade-off."""
 
-    Attributes
-    ----------
-    arm : str
-        ``"efe, priority=0.5"`` or a planner's name.
-    priority : float or None
-        The knob's value (``None`` for another planner).
-    hold : Interval
-        Median target hold [-] with its bootstrap 95 % interval.
-    idleness : Interval
-        Median mean idleness [s] with its interval.
-    dominated_by : str or None
-        For another planner: the knob's arm that dominates it, if one does.
-    """
-
+    #: ``"efe, priority=0.5"`` or a planner's name.
     arm: str
+    #: The knob's value (``None`` for another planner).
     priority: float | None
+    #: Median target hold [-] with its bootstrap 95 % interval.
     hold: Interval
+    #: Median mean idleness [s] with its interval.
     idleness: Interval
+    #: For another planner: the knob's arm that dominates it, if one does.
     dominated_by: str | None = None
 
 

@@ -73,70 +73,47 @@ FAMILIES: tuple[str, ...] = ("paper-random", "patrol-wide", "urban")
 
 @dataclass(frozen=True)
 class TrainOptions:
-    """Options of one training run.
+    """Options of one training run."""
 
-    Attributes
-    ----------
-    steps : int
-        Agent-steps in total (one step of one agent) [-], ``>= 1``.
-    families : tuple of str
-        Scenario families (built-in names or family files).
-    seeds : tuple of int
-        Mission seeds drawn from each family (none of 1-30).
-    lanes : int
-        Missions stepped at once [-] (0: the scenarios' count of team sizes, at least 8).
-    workers : int
-        Processes stepping the lanes [-] (1: this process).
-    n_steps : int
-        Ticks per lane and rollout [-] (a rollout has ``n_steps x slots`` agent-steps).
-    batch_size : int
-        Minibatch size of the PPO update [-].
-    n_epochs : int
-        Passes over a rollout per update [-].
-    learning_rate : float
-        Adam's step size [-].
-    gamma : float
-        Discount per tick [-].
-    gae_lambda : float
-        GAE's lambda [-].
-    ent_coef : float
-        Entropy bonus weight [-].
-    hidden : tuple of int
-        Widths of the actor's and critic's hidden layers (``tanh``) [-].
-    seed : int
-        Seed of the network's initialisation and of PPO's sampling.
-    cell_m : float
-        Learning cell of the training configuration [m].
-    n_headings : int
-        Moves (headings) of the policy [-].
-    checkpoint_every : int
-        Agent-steps between checkpoints [-].
-    torch_threads : int
-        Threads of torch in this process [-].
-    reward : str
-        The training reward (:class:`uavsim.envs.training.TrainingConfig`):
-        ``"refresh"`` (each agent's part of the decrease of Chen et al.'s penalty) or
-        ``"unmonitored"`` (the team penalty itself).
-    """
-
+    #: Agent-steps in total (one step of one agent) [-], ``>= 1``.
     steps: int = 1_000_000
+    #: Scenario families (built-in names or family files).
     families: tuple[str, ...] = FAMILIES
+    #: Mission seeds drawn from each family (none of 1-30).
     seeds: tuple[int, ...] = TUNING_SEEDS
+    #: Missions stepped at once [-] (0: the scenarios' count of team sizes, at least 8).
     lanes: int = 0
+    #: Processes stepping the lanes [-] (1: this process).
     workers: int = 1
+    #: Ticks per lane and rollout [-] (a rollout has ``n_steps x slots`` agent-steps).
     n_steps: int = 256
+    #: Minibatch size of the PPO update [-].
     batch_size: int = 512
+    #: Passes over a rollout per update [-].
     n_epochs: int = 5
+    #: Adam's step size [-].
     learning_rate: float = 3e-4
+    #: Discount per tick [-].
     gamma: float = 0.99
+    #: GAE's lambda [-].
     gae_lambda: float = 0.95
+    #: Entropy bonus weight [-].
     ent_coef: float = 0.01
+    #: Widths of the actor's and critic's hidden layers (``tanh``) [-].
     hidden: tuple[int, ...] = (64, 64)
+    #: Seed of the network's initialisation and of PPO's sampling.
     seed: int = 0
+    #: Learning cell of the training configuration [m].
     cell_m: float = 10.0
+    #: Moves (headings) of the policy [-].
     n_headings: int = 8
+    #: Agent-steps between checkpoints [-].
     checkpoint_every: int = 100_000
+    #: Threads of torch in this process [-].
     torch_threads: int = 1
+    #: The training reward (:class:`uavsim.envs.training.TrainingConfig`): ``"refresh"`` (each
+    #: agent's part of the decrease of Chen et al.'s penalty) or ``"unmonitored"`` (the team
+    #: penalty itself).
     reward: str = "refresh"
     obs: PolicyObsParams = field(default_factory=PolicyObsParams)
 

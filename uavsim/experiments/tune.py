@@ -77,35 +77,27 @@ class TuneConfig:
 
     Attributes
     ----------
-    controller : str
-        Controller name.
-    params : QuadrotorParams
-        Vehicle.
-    altitude : float
-        Hover altitude [m].
-    step : float
-        Horizontal step and square side [m].
-    wind : WindModel or None
-        Wind for the hover flight.
-    seed : int
-        Seed of the gusts.
     physics_hz, control_hz : int
         Rates [Hz].
-    time_scale : float
-        Multiplies every flight duration (``--quick`` uses 0.25).
-    options : dict
-        Controller constructor options (e.g. ``gains=`` or ``weights=``).
     """
 
+    #: Controller name.
     controller: str = "pid"
+    #: Vehicle.
     params: QuadrotorParams = VEHICLES["recon"]
+    #: Hover altitude [m].
     altitude: float = 100.0
+    #: Horizontal step and square side [m].
     step: float = 50.0
+    #: Wind for the hover flight.
     wind: WindModel | None = None
+    #: Seed of the gusts.
     seed: int = 0
     physics_hz: int = 240
     control_hz: int = 240
+    #: Multiplies every flight duration (``--quick`` uses 0.25).
     time_scale: float = 1.0
+    #: Controller constructor options (e.g. ``gains=`` or ``weights=``).
     options: dict[str, Any] = field(default_factory=dict)
 
 
@@ -115,20 +107,17 @@ class Trace:
 
     Attributes
     ----------
-    t : numpy.ndarray, shape (k,)
-        Time [s].
     pos, ref : numpy.ndarray, shape (k, 3)
         Position and (shaped) reference [m].
-    tilt : numpy.ndarray, shape (k,)
-        Tilt [rad].
-    energy : numpy.ndarray, shape (k,)
-        Electrical energy drawn since the start of the flight [J].
     """
 
+    #: Time [s]; an array, shape ``(k,)``.
     t: NDArray[np.float64]
     pos: NDArray[np.float64]
     ref: NDArray[np.float64]
+    #: Tilt [rad]; an array, shape ``(k,)``.
     tilt: NDArray[np.float64]
+    #: Electrical energy drawn since the start of the flight [J]; an array, shape ``(k,)``.
     energy: NDArray[np.float64]
 
 

@@ -38,16 +38,13 @@ REPLAY_FRAMES = 300
 
 @dataclass(frozen=True)
 class Streams:
-    """The mission's random generators, one per consumer.
+    """The mission's random generators, one per consumer."""
 
-    Attributes
-    ----------
-    sensor, wind, planner : numpy.random.Generator
-        Sensor noise, wind gusts, the planner's own randomness.
-    """
-
+    #: Sensor noise.
     sensor: np.random.Generator
+    #: Wind gusts.
     wind: np.random.Generator
+    #: The planner's own randomness.
     planner: np.random.Generator
 
     @classmethod
@@ -67,38 +64,25 @@ class Streams:
 
 @dataclass
 class Sensed:
-    """Steps 1-3 of a tick (targets, sense, fuse), waiting for the rest of the tick.
+    """Steps 1-3 of a tick (targets, sense, fuse), waiting for the rest of the tick."""
 
-    Attributes
-    ----------
-    tick : int
-        Tick index, from 0.
-    t_tick : float
-        Time of the observation (the tick's start) [s].
-    positions : ndarray, shape (n_agents, 3)
-        Body positions at the observation [m].
-    scores : list of ScoreWindow
-        Every agent's observation.
-    heights : list of float
-        Every camera's height above the ground [m].
-    detected : ndarray of bool, shape (n_targets,)
-        Targets some agent detected.
-    targets_xy : ndarray, shape (n_targets, 2)
-        True target positions (NaN once removed) [m].
-    view : PlannerView
-        What the planner gets.
-    route : RouteStep
-        The pre-programmed routes' decision for this tick.
-    """
-
+    #: Tick index, from 0.
     tick: int
+    #: Time of the observation (the tick's start) [s].
     t_tick: float
+    #: Body positions at the observation [m]; an array, shape ``(n_agents, 3)``.
     positions: np.ndarray
+    #: Every agent's observation.
     scores: list[ScoreWindow]
+    #: Every camera's height above the ground [m].
     heights: list[float]
+    #: Targets some agent detected; an array of bool, shape ``(n_targets,)``.
     detected: np.ndarray
+    #: True target positions (NaN once removed) [m]; an array, shape ``(n_targets, 2)``.
     targets_xy: np.ndarray
+    #: What the planner gets.
     view: PlannerView
+    #: The pre-programmed routes' decision for this tick.
     route: RouteStep
 
 
@@ -110,52 +94,42 @@ class Episode:
     ----------
     world, fleet, sensor, bodies
         The physics world, the team's vehicles, the camera, the targets' bodies.
-    targets : TargetField
-        The targets' truth (closed-form motion).
-    occluder_ids : tuple of int
-        Body ids of the occluders (what may hide cells from the camera).
-    tracker : MetricsTracker
-        The running surveillance metrics.
-    routes : PreprogrammedRoutes
-        Waypoints the agents fly before the planner takes over.
-    current_wp : ndarray, shape (n_agents, 2)
-        The waypoint each agent flies now [m].
     records, snapshots
         Every tick's record; the map's fields every ``output.snapshot_every_s``.
-    detections : list of int
-        Per target, the ticks at which it was detected.
     max_alt_error, max_tilt : float
         Worst altitude error [m] and tilt [rad] of the agents still flying.
-    next_snapshot : float
-        Time of the next field snapshot [s] (inf: none).
-    wall_s : float
-        Wall-clock time spent in the mission's own calls [s].
-    footprints : ndarray, shape (n_agents, 3)
-        The last footprint of each agent: nadir x, y and radius [m].
-    recorder : SnapshotRecorder or None
-        The replay's record, when asked for.
-    sensed : Sensed or None
-        The next tick's first half, when :meth:`uavsim.mission.Mission.sense` ran it.
     """
 
     world: World
     fleet: Fleet
+    #: The targets' truth (closed-form motion).
     targets: TargetField
     bodies: TargetBodies
+    #: Body ids of the occluders (what may hide cells from the camera).
     occluder_ids: tuple[int, ...]
     sensor: Sensor
+    #: The running surveillance metrics.
     tracker: MetricsTracker
+    #: Waypoints the agents fly before the planner takes over.
     routes: PreprogrammedRoutes
+    #: The waypoint each agent flies now [m]; an array, shape ``(n_agents, 2)``.
     current_wp: np.ndarray
     records: list[TickRecord] = field(default_factory=list)
     snapshots: list[FieldSnapshot] = field(default_factory=list)
+    #: Per target, the ticks at which it was detected.
     detections: list[int] = field(default_factory=list)
     max_alt_error: float = 0.0
     max_tilt: float = 0.0
+    #: Time of the next field snapshot [s] (inf: none).
     next_snapshot: float = math.inf
+    #: Wall-clock time spent in the mission's own calls [s].
     wall_s: float = 0.0
+    #: The last footprint of each agent: nadir x, y and radius [m]; an array, shape
+    #: ``(n_agents, 3)``.
     footprints: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    #: The replay's record, when asked for.
     recorder: SnapshotRecorder | None = None
+    #: The next tick's first half, when :meth:`uavsim.mission.Mission.sense` ran it.
     sensed: Sensed | None = None
 
 

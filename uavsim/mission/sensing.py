@@ -21,20 +21,13 @@ __all__ = ["TeamReading", "blind", "sense_team"]
 
 @dataclass(frozen=True)
 class TeamReading:
-    """What the team saw at one instant.
+    """What the team saw at one instant."""
 
-    Attributes
-    ----------
-    scores : list of ScoreWindow
-        Every agent's observation, in agent order.
-    heights : list of float
-        Every camera's height above the ground [m].
-    detected : ndarray of bool, shape (n_targets,)
-        Targets some agent detected.
-    """
-
+    #: Every agent's observation, in agent order.
     scores: list[ScoreWindow]
+    #: Every camera's height above the ground [m].
     heights: list[float]
+    #: Targets some agent detected; an array of bool, shape ``(n_targets,)``.
     detected: np.ndarray
 
 

@@ -22,44 +22,32 @@ __all__ = ["FieldSnapshot", "RunRecord", "TickArrays", "TickRecord"]
 
 @dataclass(frozen=True)
 class TickRecord:
-    """What one planner tick leaves (one row of ``ticks.csv``).
+    """What one planner tick leaves (one row of ``ticks.csv``)."""
 
-    Attributes
-    ----------
-    tick : int
-        Tick index, from 0.
-    t_s : float
-        End time of the tick [s].
-    positions : ndarray, shape (n_agents, 3)
-        Body positions after the tick's physics [m].
-    velocities : ndarray, shape (n_agents, 3)
-        Body velocities [m/s].
-    rpy : ndarray, shape (n_agents, 3)
-        Roll, pitch, yaw [rad].
-    waypoints : ndarray, shape (n_agents, 2)
-        The waypoint flown during the tick [m].
-    argmin_xy : ndarray, shape (n_agents, 2)
-        ``argmin F`` in each agent's footprint [m] (NaN when none).
-    argmin_f : ndarray, shape (n_agents,)
-        ``F`` there [nats] (``inf`` when none).
-    targets_xy : ndarray, shape (n_targets, 2)
-        True target positions at the tick's start [m] (NaN once removed).
-    detected : ndarray of bool, shape (n_targets,)
-        Targets some agent detected at the tick's start.
-    energy_wh : ndarray, shape (n_agents,)
-        Electrical energy each agent has drawn since the start [Wh].
-    """
-
+    #: Tick index, from 0.
     tick: int
+    #: End time of the tick [s].
     t_s: float
+    #: Body positions after the tick's physics [m]; an array, shape ``(n_agents, 3)``.
     positions: np.ndarray
+    #: Body velocities [m/s]; an array, shape ``(n_agents, 3)``.
     velocities: np.ndarray
+    #: Roll, pitch, yaw [rad]; an array, shape ``(n_agents, 3)``.
     rpy: np.ndarray
+    #: The waypoint flown during the tick [m]; an array, shape ``(n_agents, 2)``.
     waypoints: np.ndarray
+    #: ``argmin F`` in each agent's footprint [m] (NaN when none); an array, shape
+    #: ``(n_agents, 2)``.
     argmin_xy: np.ndarray
+    #: ``F`` there [nats] (``inf`` when none); an array, shape ``(n_agents,)``.
     argmin_f: np.ndarray
+    #: True target positions at the tick's start [m] (NaN once removed); an array, shape
+    #: ``(n_targets, 2)``.
     targets_xy: np.ndarray
+    #: Targets some agent detected at the tick's start; an array of bool, shape ``(n_targets,)``.
     detected: np.ndarray
+    #: Electrical energy each agent has drawn since the start [Wh]; an array, shape
+    #: ``(n_agents,)``.
     energy_wh: np.ndarray
 
 
@@ -118,27 +106,19 @@ class TickArrays:
 
 @dataclass(frozen=True)
 class FieldSnapshot:
-    """The map's fields and the tracks at one moment, for the paper's figures.
+    """The map's fields and the tracks at one moment, for the paper's figures."""
 
-    Attributes
-    ----------
-    t_s : float
-        Mission time [s].
-    fields : dict of str to ndarray, shape (rows, cols)
-        ``m_t``, ``posterior``, ``kl``, ``surprisal``, ``free_energy``, ``observed``.
-    ticks : int
-        Ticks recorded up to then (the tracks are the first ``ticks`` rows).
-    argmin_xy : ndarray, shape (n_agents, 2)
-        The last ``argmin F`` of each agent [m].
-    footprints : ndarray, shape (n_agents, 3)
-        The last footprint of each agent: nadir ``x, y`` and radius [m] (radius 0 when
-        it saw nothing).
-    """
-
+    #: Mission time [s].
     t_s: float
+    #: ``m_t``, ``posterior``, ``kl``, ``surprisal``, ``free_energy``, ``observed``; an array,
+    #: shape ``(rows, cols)``.
     fields: dict[str, np.ndarray]
+    #: Ticks recorded up to then (the tracks are the first ``ticks`` rows).
     ticks: int
+    #: The last ``argmin F`` of each agent [m]; an array, shape ``(n_agents, 2)``.
     argmin_xy: np.ndarray
+    #: The last footprint of each agent: nadir ``x, y`` and radius [m] (radius 0 when it saw
+    #: nothing); an array, shape ``(n_agents, 3)``.
     footprints: np.ndarray
 
 

@@ -97,32 +97,21 @@ def format_float(value: float) -> str:
 
 @dataclass(frozen=True)
 class AgentRecord:
-    """One agent's row fields at one tick.
+    """One agent's row fields at one tick."""
 
-    Attributes
-    ----------
-    position_xyz : sequence of 3 floats
-        Body position [m].
-    velocity_xyz : sequence of 3 floats
-        Body velocity [m/s].
-    rpy : sequence of 3 floats
-        Roll, pitch, yaw [rad].
-    waypoint_xy : sequence of 2 floats
-        Current waypoint [m].
-    fmin_xy : sequence of 2 floats
-        Argmin of the free energy [m] (nan when not computed).
-    fmin : float
-        Free energy at the argmin [nats] (nan when not computed).
-    energy_wh : float
-        Electrical energy drawn since the start [Wh].
-    """
-
+    #: Body position [m].
     position_xyz: Sequence[float]
+    #: Body velocity [m/s].
     velocity_xyz: Sequence[float]
+    #: Roll, pitch, yaw [rad].
     rpy: Sequence[float]
+    #: Current waypoint [m].
     waypoint_xy: Sequence[float]
+    #: Argmin of the free energy [m] (nan when not computed).
     fmin_xy: Sequence[float] = (math.nan, math.nan)
+    #: Free energy at the argmin [nats] (nan when not computed).
     fmin: float = math.nan
+    #: Electrical energy drawn since the start [Wh].
     energy_wh: float = math.nan
 
     def values(self) -> list[float]:
@@ -146,17 +135,11 @@ class AgentRecord:
 
 @dataclass(frozen=True)
 class TargetRecord:
-    """One target's row fields at one tick.
+    """One target's row fields at one tick."""
 
-    Attributes
-    ----------
-    xy : sequence of 2 floats or None
-        True ground position [m]; ``None`` once the target has been removed.
-    detected : bool
-        Detected by at least one agent this tick.
-    """
-
+    #: True ground position [m]; ``None`` once the target has been removed.
     xy: Sequence[float] | None
+    #: Detected by at least one agent this tick.
     detected: bool = False
 
 

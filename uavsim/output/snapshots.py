@@ -147,47 +147,32 @@ def pool_max(values: NDArray[np.float64], stride: int) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class Snapshots:
-    """The content of a ``snapshots.npz`` (see the module docstring for shapes).
+    """The content of a ``snapshots.npz`` (see the module docstring for shapes)."""
 
-    Attributes
-    ----------
-    grid_shape : (int, int)
-        Rows and columns of the mission's map.
-    extent_m : (float, float)
-        Map width and height [m].
-    t_s : ndarray, shape (f,)
-        Frame times [s], increasing.
-    belief_u8 : ndarray of uint8, shape (f, r, c)
-        Encoded, max-pooled belief (:func:`decode_belief`).
-    agents_xy : ndarray, shape (f, n, 2)
-        Agent positions at each frame [m].
-    radii_m : ndarray, shape (f, n)
-        Footprint radii at each frame [m].
-    targets_xy : ndarray, shape (f, m, 2)
-        Target positions at each frame [m]; NaN once a target has left.
-    track_t_s : ndarray, shape (k,)
-        Times of the track points [s].
-    track_xy : ndarray, shape (k, n, 2)
-        Agent positions for the tracks [m].
-    occluders : ndarray, shape (o, 4)
-        ``center_x, center_y, size_x, size_y`` [m].
-    agent_names : tuple of str
-        ``n`` names.
-    belief_decades : float
-        Decades of the belief encoding.
-    """
-
+    #: Rows and columns of the mission's map.
     grid_shape: tuple[int, int]
+    #: Map width and height [m].
     extent_m: tuple[float, float]
+    #: Frame times [s], increasing; an array, shape ``(f,)``.
     t_s: NDArray[np.float64]
+    #: Encoded, max-pooled belief (:func:`decode_belief`); an array, shape ``(f, r, c)``.
     belief_u8: NDArray[np.uint8]
+    #: Agent positions at each frame [m]; an array, shape ``(f, n, 2)``.
     agents_xy: NDArray[np.float32]
+    #: Footprint radii at each frame [m]; an array, shape ``(f, n)``.
     radii_m: NDArray[np.float32]
+    #: Target positions at each frame [m]; NaN once a target has left; an array, shape
+    #: ``(f, m, 2)``.
     targets_xy: NDArray[np.float32]
+    #: Times of the track points [s]; an array, shape ``(k,)``.
     track_t_s: NDArray[np.float64]
+    #: Agent positions for the tracks [m]; an array, shape ``(k, n, 2)``.
     track_xy: NDArray[np.float32]
+    #: ``center_x, center_y, size_x, size_y`` [m]; an array, shape ``(o, 4)``.
     occluders: NDArray[np.float64]
+    #: ``n`` names.
     agent_names: tuple[str, ...]
+    #: Decades of the belief encoding.
     belief_decades: float = BELIEF_DECADES
 
     @property

@@ -102,21 +102,17 @@ class AgentDraw:
 
     Attributes
     ----------
-    count : tuple of int
-        Inclusive range of the number of agents [-], ``1 <= lo <= hi``.
-    altitude_m : tuple of float
-        Range of the flight altitude [m], one altitude for the whole team, ``> 0``.
-    margin_m : float
-        Least distance of a start from the map's edge [m].
-    min_spacing_m : float
-        Least distance between two starts [m].
     vehicle, controller : str
         Vehicle preset and tracking controller of every agent.
     """
 
+    #: Inclusive range of the number of agents [-], ``1 <= lo <= hi``.
     count: tuple[int, int] = (1, 1)
+    #: Range of the flight altitude [m], one altitude for the whole team, ``> 0``.
     altitude_m: tuple[float, float] = (100.0, 100.0)
+    #: Least distance of a start from the map's edge [m].
     margin_m: float = 20.0
+    #: Least distance between two starts [m].
     min_spacing_m: float = 40.0
     vehicle: str = "recon"
     controller: str = "pid"
@@ -130,26 +126,17 @@ class AgentDraw:
 
 @dataclass(frozen=True)
 class TargetDraw:
-    """How the ground targets are drawn (``[generate.targets]``).
+    """How the ground targets are drawn (``[generate.targets]``)."""
 
-    Attributes
-    ----------
-    count : tuple of int
-        Inclusive range of the number of targets [-], ``0 <= lo <= hi``.
-    moving_fraction : float
-        Probability that a target moves [-], in ``[0, 1]``.
-    speed_m_s : tuple of float
-        Speed range of a moving target [m/s], ``> 0``.
-    heading_deg : tuple of float
-        Heading range of a moving target [deg], ENU from +x (east), counter-clockwise.
-    margin_m : float
-        Least distance of a start from the map's edge [m].
-    """
-
+    #: Inclusive range of the number of targets [-], ``0 <= lo <= hi``.
     count: tuple[int, int] = (4, 8)
+    #: Probability that a target moves [-], in ``[0, 1]``.
     moving_fraction: float = 0.4
+    #: Speed range of a moving target [m/s], ``> 0``.
     speed_m_s: tuple[float, float] = (0.5, 2.0)
+    #: Heading range of a moving target [deg], ENU from +x (east), counter-clockwise.
     heading_deg: tuple[float, float] = (0.0, 360.0)
+    #: Least distance of a start from the map's edge [m].
     margin_m: float = 10.0
 
     def __post_init__(self) -> None:
@@ -164,34 +151,22 @@ class TargetDraw:
 # Its docstring has the shape of every draw table's: a documentation convention.
 @dataclass(frozen=True)
 class OccluderDraw:
-    """How buildings and canopy are drawn (``[generate.occluders]``).
+    """How buildings and canopy are drawn (``[generate.occluders]``)."""
 
-    Attributes
-    ----------
-    cover_fraction : tuple of float
-        Range of the share of the map's area under occluders [-], in ``[0, 0.5]``.
-        Boxes are added until the drawn share is reached (the last may overshoot it by
-        one box).
-    size_m : tuple of float
-        Range of a box's edge lengths along x and y [m] (drawn independently), ``> 0``.
-    height_m : tuple of float
-        Range of a building's height [m], ``> 0``.
-    canopy_fraction : float
-        Probability that a box is tree canopy rather than a building [-].
-    canopy_base_m : tuple of float
-        Range of the canopy's underside above the ground [m].
-    canopy_thickness_m : tuple of float
-        Range of the canopy's thickness [m], ``> 0``.
-    gap_m : float
-        Least distance between two boxes' footprints [m].
-    """
-
+    #: Range of the share of the map's area under occluders [-], in ``[0, 0.5]``. Boxes are added
+    #: until the drawn share is reached (the last may overshoot it by one box).
     cover_fraction: tuple[float, float] = (0.0, 0.0)
+    #: Range of a box's edge lengths along x and y [m] (drawn independently), ``> 0``.
     size_m: tuple[float, float] = (10.0, 40.0)
+    #: Range of a building's height [m], ``> 0``.
     height_m: tuple[float, float] = (8.0, 30.0)
+    #: Probability that a box is tree canopy rather than a building [-].
     canopy_fraction: float = 0.3
+    #: Range of the canopy's underside above the ground [m].
     canopy_base_m: tuple[float, float] = (3.0, 6.0)
+    #: Range of the canopy's thickness [m], ``> 0``.
     canopy_thickness_m: tuple[float, float] = (4.0, 10.0)
+    #: Least distance between two boxes' footprints [m].
     gap_m: float = 4.0
 
     def __post_init__(self) -> None:
@@ -208,17 +183,13 @@ class OccluderDraw:
 
 @dataclass(frozen=True)
 class GenerateSpec:
-    """The ``[generate]`` table of a family.
+    """The ``[generate]`` table of a family."""
 
-    Attributes
-    ----------
-    agents : AgentDraw
-    targets : TargetDraw
-    occluders : OccluderDraw
-    """
-
+    #: How the team is drawn (``[generate.agents]``).
     agents: AgentDraw = AgentDraw()
+    #: How the targets are drawn (``[generate.targets]``).
     targets: TargetDraw = TargetDraw()
+    #: How the buildings and canopy are drawn (``[generate.occluders]``).
     occluders: OccluderDraw = OccluderDraw()
 
     @classmethod

@@ -23,6 +23,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NoReturn, TypeVar
 
+import uavsim.scenario.tables as tables
 from uavsim.control.config import controller_options
 from uavsim.control.registry import CONTROLLERS
 from uavsim.errors import ScenarioError
@@ -34,21 +35,6 @@ from uavsim.models.targets import DEFAULT_TARGET_SIZE_M, TargetSpec
 from uavsim.planner._checks import TOPOLOGIES
 from uavsim.planner.evidence_map import Likelihood
 from uavsim.planner.registry import PLANNERS, resolve_planner_options
-
-# The tables it builds: the names the package also re-exports, another use.
-from uavsim.scenario.tables import (
-    RATIO_TOL,
-    TICK_POLICIES,
-    AgentSpec,
-    BatterySpec,
-    MapSpec,
-    MetricsParams,
-    OutputSpec,
-    PlannerSpec,
-    SensorSpec,
-    TimingSpec,
-    WindSpec,
-)
 
 __all__ = ["LIKELIHOODS", "scenario_fields"]
 
@@ -230,7 +216,9 @@ def _fmt(x: float) -> str:
     return repr(int(x)) if float(x).is_integer() else repr(x)
 
 
-def _check_inside(checker: _Checker, key: str, xy: Sequence[float], map_spec: MapSpec) -> None:
+def _check_inside(
+    checker: _Checker, key: str, xy: Sequence[float], map_spec: tables.MapSpec
+) -> None:
     x, y = xy
     if not (0.0 <= x < map_spec.width_m and 0.0 <= y < map_spec.height_m):
         checker.fail(
@@ -240,7 +228,9 @@ def _check_inside(checker: _Checker, key: str, xy: Sequence[float], map_spec: Ma
         )
 
 
-def _point(checker: _Checker, key: str, value: Any, map_spec: MapSpec) -> tuple[float, float]:
+def _point(
+    checker: _Checker, key: str, value: Any, map_spec: tables.MapSpec
+) -> tuple[float, float]:
     """``value`` as an ``[x, y]`` inside the map (``key`` names it in errors)."""
     x, y = _as_vector(checker, key, value, 2)
     _check_inside(checker, key, (x, y), map_spec)
@@ -260,47 +250,61 @@ def _read_array(top: _Checker, name: str, read: Callable[[_Checker], T]) -> tupl
 
 def _is_multiple(numerator: float, denominator: float) -> bool:
     ratio = numerator / denominator
-    return ratio >= 1.0 - RATIO_TOL and abs(ratio - round(ratio)) <= RATIO_TOL * max(1.0, ratio)
+    return ratio >= 1.0 - tables.RATIO_TOL and abs(ratio - round(ratio)) <= tables.RATIO_TOL * max(
+        1.0, ratio
+    )
 
 
-def _read_map(top: _Checker) -> MapSpec:
+def _require_multiples(c: _Checker, key: str, checks: Sequence[tuple[float, float, str]]) -> None:
+    """Fail on ``key`` with the message of the first ``(numerator, denominator, message)``
+    whose numerator is not a whole multiple of its denominator."""
+    for numerator, denominator, message in checks:
+        if not _is_multiple(numerator, denominator):
+            c.fail(c.key(key), message)
+
+
+def _read_map(top: _Checker) -> tables.MapSpec:
     c = top.required_table("map")
     width = c.number("width_m", gt=0)
     height = c.number("height_m", gt=0)
     cell = c.number("cell_m", 1.0, gt=0)
     topology = c.string("topology", "square", choices=TOPOLOGIES)
     c.finish()
-    for key, extent in (("width_m", width), ("height_m", height)):
-        if not _is_multiple(extent, cell):
-            c.fail(
-                c.key("cell_m"),
-                f"{key} {_fmt(extent)} is not a whole multiple of cell_m {_fmt(cell)}",
-            )
-    return MapSpec(width_m=width, height_m=height, cell_m=cell, topology=topology)
+    _require_multiples(
+        c,
+        "cell_m",
+        [
+            (extent, cell, f"{key} {_fmt(extent)} is not a whole multiple of cell_m {_fmt(cell)}")
+            for key, extent in (("width_m", width), ("height_m", height))
+        ],
+    )
+    return tables.MapSpec(width_m=width, height_m=height, cell_m=cell, topology=topology)
 
 
-def _read_timing(top: _Checker) -> TimingSpec:
+def _read_timing(top: _Checker) -> tables.TimingSpec:
     c = top.required_table("timing")
     duration = c.number("duration_s", gt=0)
     planner_hz = c.number("planner_hz", gt=0)
     physics_hz = c.integer("physics_hz", 240, ge=1)
     control_hz = c.integer("control_hz", 240, ge=1)
     c.finish()
-    for key, rate in (("planner_hz", planner_hz), ("control_hz", control_hz)):
-        if not _is_multiple(physics_hz, rate):
-            c.fail(
-                c.key("physics_hz"),
-                f"must be a whole multiple of {key} {_fmt(rate)}, got {physics_hz}",
-            )
-    return TimingSpec(
+    _require_multiples(
+        c,
+        "physics_hz",
+        [
+            (physics_hz, rate, f"must be a whole multiple of {key} {_fmt(rate)}, got {physics_hz}")
+            for key, rate in (("planner_hz", planner_hz), ("control_hz", control_hz))
+        ],
+    )
+    return tables.TimingSpec(
         duration_s=duration, planner_hz=planner_hz, physics_hz=physics_hz, control_hz=control_hz
     )
 
 
-def _read_agents(top: _Checker, map_spec: MapSpec) -> tuple[AgentSpec, ...]:
+def _read_agents(top: _Checker, map_spec: tables.MapSpec) -> tuple[tables.AgentSpec, ...]:
     seen: dict[str, str] = {}
 
-    def agent(c: _Checker) -> AgentSpec:
+    def agent(c: _Checker) -> tables.AgentSpec:
         name = c.string("name", f"uav{len(seen)}")
         if not _NAME_RE.match(name):
             c.fail(c.key("name"), f"must use only letters, digits, '_' and '-', got {name!r}")
@@ -318,7 +322,7 @@ def _read_agents(top: _Checker, map_spec: MapSpec) -> tuple[AgentSpec, ...]:
         waypoints = tuple(
             _point(c, f"{wp_key}[{k}]", item, map_spec) for k, item in enumerate(raw_wps)
         )
-        return AgentSpec(
+        return tables.AgentSpec(
             name=name,
             start_xy=start,
             altitude_m=altitude,
@@ -333,7 +337,7 @@ def _read_agents(top: _Checker, map_spec: MapSpec) -> tuple[AgentSpec, ...]:
     return agents
 
 
-def _read_targets(top: _Checker, map_spec: MapSpec) -> tuple[TargetSpec, ...]:
+def _read_targets(top: _Checker, map_spec: tables.MapSpec) -> tuple[TargetSpec, ...]:
     def target(c: _Checker) -> TargetSpec:
         start = _point(c, c.key("start_xy"), c.raw("start_xy"), map_spec)
         vx, vy = c.vector("velocity_xy", 2, (0.0, 0.0))
@@ -343,7 +347,7 @@ def _read_targets(top: _Checker, map_spec: MapSpec) -> tuple[TargetSpec, ...]:
     return _read_array(top, "targets", target)
 
 
-def _read_occluders(top: _Checker, map_spec: MapSpec) -> tuple[OccluderSpec, ...]:
+def _read_occluders(top: _Checker, map_spec: tables.MapSpec) -> tuple[OccluderSpec, ...]:
     def occluder(c: _Checker) -> OccluderSpec:
         center = _point(c, c.key("center_xy"), c.raw("center_xy"), map_spec)
         sx, sy, sz = c.vector("size_xyz", 3, gt=0)
@@ -353,25 +357,25 @@ def _read_occluders(top: _Checker, map_spec: MapSpec) -> tuple[OccluderSpec, ...
     return _read_array(top, "occluders", occluder)
 
 
-def _read_sensor(top: _Checker) -> SensorSpec:
+def _read_sensor(top: _Checker) -> tables.SensorSpec:
     c = top.table("sensor")
-    lattice = c.number("occlusion_lattice_m", SensorSpec.occlusion_lattice_m, gt=0)
+    lattice = c.number("occlusion_lattice_m", tables.SensorSpec.occlusion_lattice_m, gt=0)
     gimbal = c.boolean("gimbal_stabilised", True)
     rest = {k: v for k, v in c.data.items() if k not in c.used}
     params = _Checker(rest, c.path, c.source).dataclass(SensorParams)
     c.used.update(rest)
-    return SensorSpec(params=params, occlusion_lattice_m=lattice, gimbal_stabilised=gimbal)
+    return tables.SensorSpec(params=params, occlusion_lattice_m=lattice, gimbal_stabilised=gimbal)
 
 
-def _read_planner(top: _Checker) -> PlannerSpec:
+def _read_planner(top: _Checker) -> tables.PlannerSpec:
     c = top.table("planner")
-    d = PlannerSpec()
+    d = tables.PlannerSpec()
     name = c.string("name", d.name, choices=PLANNERS.names())
     likelihood = c.string("likelihood", d.likelihood, choices=LIKELIHOODS)
     step = c.optional_number("step_m", gt=0)
     assumed = c.integer("assumed_targets", None, ge=1)
     separation = c.number("min_separation_m", d.min_separation_m, ge=0)
-    policy = c.string("tick_policy", d.tick_policy, choices=TICK_POLICIES)
+    policy = c.string("tick_policy", d.tick_policy, choices=tables.TICK_POLICIES)
     arrival = c.number("arrival_radius_m", d.arrival_radius_m, gt=0)
     raw_options = c.raw("options", {})
     if not isinstance(raw_options, Mapping):
@@ -383,7 +387,7 @@ def _read_planner(top: _Checker) -> PlannerSpec:
         option, _, message = str(exc).partition(": ")
         c.fail(f"{c.key('options')}.{option}", message)
     c.finish()
-    return PlannerSpec(
+    return tables.PlannerSpec(
         name=name,
         likelihood=likelihood,
         step_m=step,
@@ -426,10 +430,10 @@ def scenario_fields(
     occluders = _read_occluders(top, map_spec)
     sensor = _read_sensor(top)
     planner = _read_planner(top)
-    wind = top.table("wind").dataclass(WindSpec)
-    battery = top.table("battery").dataclass(BatterySpec)
-    output = top.table("output").dataclass(OutputSpec)
-    metrics = top.table("metrics").dataclass(MetricsParams)
+    wind = top.table("wind").dataclass(tables.WindSpec)
+    battery = top.table("battery").dataclass(tables.BatterySpec)
+    output = top.table("output").dataclass(tables.OutputSpec)
+    metrics = top.table("metrics").dataclass(tables.MetricsParams)
     controller = _read_controller(top, agents, source)
     top.finish()
     grid_cells = map_spec.grid.rows * map_spec.grid.cols
@@ -463,7 +467,9 @@ def scenario_fields(
     }
 
 
-def _read_controller(top: _Checker, agents: Sequence[AgentSpec], source: str) -> dict[str, Any]:
+def _read_controller(
+    top: _Checker, agents: Sequence[tables.AgentSpec], source: str
+) -> dict[str, Any]:
     table = top.raw("controller", {})
     if not isinstance(table, Mapping):
         top.fail("controller", "expected a table")

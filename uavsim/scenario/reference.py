@@ -12,8 +12,9 @@ controllers' gain and weight dataclasses from
 ``Scenario`` down and takes
 
 - each key's type and default from the dataclass field,
-- its meaning and unit from the numpydoc ``Attributes`` section of the class docstring
-  (the unit is the first ``[...]`` of the entry, ``[-]`` for a pure number),
+- its meaning and unit from the ``#:`` comment above the field (or an entry of the
+  numpydoc ``Attributes`` section of the class docstring; the unit is the first
+  ``[...]`` of the text, ``[-]`` for a pure number),
 - its allowed names from the registries (built-in names only, so the text does not
   depend on the plug-ins installed),
 
@@ -42,6 +43,7 @@ __all__ = [
     "ReferenceError",
     "TableDoc",
     "attribute_docs",
+    "field_comments",
     "key_index",
     "problems",
     "scenario_reference",
@@ -55,35 +57,24 @@ class ReferenceError(ValueError):
 
 @dataclass(frozen=True)
 class KeyDoc:
-    """One key of a table.
+    """One key of a table."""
 
-    Attributes
-    ----------
-    key : str
-        The key as written in the file.
-    type : str
-        Its TOML type (``"number"``, ``"array of 2 numbers"``, ...).
-    unit : str
-        Its unit (``"m"``, ``"-"``), empty for strings and booleans.
-    default : str
-        Markdown: the default as TOML text in backticks, ``required``, ``unset`` (no
-        value: the meaning says what then) or a description of the reader's default.
-    allowed : tuple of str
-        Markdown: the allowed values when they are names (TOML text in backticks), and
-        a note; empty otherwise.
-    meaning : str
-        What it is, from the docstring (Markdown).
-    value : object
-        The default value itself (``None`` for unset), :data:`NO_VALUE` when required
-        or described in words.
-    """
-
+    #: The key as written in the file.
     key: str
+    #: Its TOML type (``"number"``, ``"array of 2 numbers"``, ...).
     type: str
+    #: Its unit (``"m"``, ``"-"``), empty for strings and booleans.
     unit: str
+    #: Markdown: the default as TOML text in backticks, ``required``, ``unset`` (no value: the
+    #: meaning says what then) or a description of the reader's default.
     default: str
+    #: Markdown: the allowed values when they are names (TOML text in backticks), and a note; empty
+    #: otherwise.
     allowed: tuple[str, ...]
+    #: What it is, from the docstring (Markdown).
     meaning: str
+    #: The default value itself (``None`` for unset), :data:`NO_VALUE` when required or described
+    #: in words.
     value: Any = None
 
 
@@ -97,22 +88,17 @@ class TableDoc:
 
     Attributes
     ----------
-    header : str
-        ``""`` for the top level, else ``"[map]"``, ``"[[agents]]"``, ...
-    path : str
-        Dotted key path of its keys (``"agents"``; ``""`` for the top level).
-    summary : str
-        One line: the dataclass's summary and whether the table is required.
     keys : tuple of KeyDoc
-    qualifier : str
-        When the table's keys depend on another key (``planner.name = "efe"``), else
-        ``""``.
     """
 
+    #: ``""`` for the top level, else ``"[map]"``, ``"[[agents]]"``, ...
     header: str
+    #: Dotted key path of its keys (``"agents"``; ``""`` for the top level).
     path: str
+    #: One line: the dataclass's summary and whether the table is required.
     summary: str
     keys: tuple[KeyDoc, ...]
+    #: When the table's keys depend on another key (``planner.name = "efe"``), else ``""``.
     qualifier: str = ""
 
 
@@ -125,12 +111,48 @@ _ENTRY = re.compile(r"^([A-Za-z_][\w, ]*?)\s*:\s*(.+)$|^([A-Za-z_]\w*)$")
 _UNIT = re.compile(r"\s*\[([^\[\],()]*(?:\([^\[\]()]*\)[^\[\],()]*)*)\]")
 
 
+_FIELD = re.compile(r"^([A-Za-z_]\w*)\s*:")
+
+
+def field_comments(cls: type) -> dict[str, str]:
+    """Field name -> description, from the ``#:`` comment lines right above each field of
+    the class body (those of its base classes first), joined by spaces."""
+    out: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        if klass is object:
+            continue
+        try:
+            lines = inspect.getsource(klass).splitlines()
+        except (OSError, TypeError):  # built in, or defined where no source is kept
+            continue
+        start = next((k for k, ln in enumerate(lines) if ln.lstrip().startswith("class ")), 0)
+        body = [ln for ln in lines[start + 1 :] if ln.strip()]
+        indent = len(body[0]) - len(body[0].lstrip()) if body else 0
+        pending: list[str] = []
+        for line in body:
+            text = line.strip()
+            if text.startswith("#:"):
+                pending.append(text[2:].strip())
+                continue
+            match = _FIELD.match(text)
+            if pending and match and len(line) - len(line.lstrip()) == indent:
+                out[match.group(1)] = " ".join(pending)
+            pending = []
+    return out
+
+
 def attribute_docs(cls: type) -> dict[str, str]:
-    """Field name -> description, from the ``Attributes`` section of ``cls``'s docstring.
+    """Field name -> description: the ``#:`` comment above the field
+    (:func:`field_comments`), else its entry in the ``Attributes`` section of ``cls``'s
+    docstring.
 
     An entry may name several fields (``width_m, height_m : float``); the description is
     its indented lines joined by spaces (empty when there are none).
     """
+    return {**_section_docs(cls), **field_comments(cls)}
+
+
+def _section_docs(cls: type) -> dict[str, str]:
     doc = inspect.getdoc(cls) or ""
     lines = doc.splitlines()
     out: dict[str, str] = {}
@@ -348,7 +370,7 @@ def _keys(
             continue
         if f.name not in docs or not docs[f.name]:
             _problem(
-                f"{cls.__name__}.{f.name}: no description in the Attributes section of "
+                f"{cls.__name__}.{f.name}: no description (a #: comment above the field) in "
                 f"{cls.__module__}.{cls.__name__}"
             )
             continue

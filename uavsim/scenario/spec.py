@@ -40,60 +40,39 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Scenario:
-    """A fully validated mission description.
+    """A fully validated mission description."""
 
-    Attributes
-    ----------
-    name : str
-        Scenario name.
-    description : str
-        Free text.
-    seed : int
-        Seed of every random stream of the run [-], ``>= 0``.
-    map : MapSpec
-        The area (the ``[map]`` table).
-    timing : TimingSpec
-        Duration and rates (``[timing]``).
-    agents : tuple of AgentSpec
-        The UAVs (``[[agents]]``), at least one.
-    targets : tuple of TargetSpec
-        Ground targets (``[[targets]]``), in order (their index identifies them in the
-        outputs).
-    occluders : tuple of OccluderSpec
-        Buildings and canopy that hide the ground (``[[occluders]]``).
-    sensor : SensorSpec
-        The camera (``[sensor]``).
-    planner : PlannerSpec
-        The planner (``[planner]`` and ``[planner.options]``).
-    wind : WindSpec
-        The wind (``[wind]``).
-    battery : BatterySpec
-        The agents' batteries (``[battery]``).
-    output : OutputSpec
-        What is written besides the table and metrics (``[output]``).
-    metrics : MetricsParams
-        Thresholds of the surveillance metrics (``[metrics]``, computed by
-        :mod:`uavsim.mission.metrics`).
-    controller : mapping
-        ``{"pid": {"gains": {...}}, "lqr": {"weights": {...}}}``: the
-        ``[controller.NAME.TABLE]`` tables (what ``uavsim tune --optimize`` prints),
-        overriding default gains.
-    """
-
+    #: Scenario name.
     name: str
+    #: The area (the ``[map]`` table).
     map: tables.MapSpec
+    #: Duration and rates (``[timing]``).
     timing: tables.TimingSpec
+    #: The UAVs (``[[agents]]``), at least one.
     agents: tuple[tables.AgentSpec, ...]
+    #: Ground targets (``[[targets]]``), in order (their index identifies them in the outputs).
     targets: tuple[TargetSpec, ...] = ()
+    #: Buildings and canopy that hide the ground (``[[occluders]]``).
     occluders: tuple[OccluderSpec, ...] = ()
+    #: The camera (``[sensor]``).
     sensor: tables.SensorSpec = field(default_factory=tables.SensorSpec)
+    #: The planner (``[planner]`` and ``[planner.options]``).
     planner: tables.PlannerSpec = field(default_factory=tables.PlannerSpec)
+    #: The wind (``[wind]``).
     wind: tables.WindSpec = field(default_factory=tables.WindSpec)
+    #: The agents' batteries (``[battery]``).
     battery: tables.BatterySpec = field(default_factory=tables.BatterySpec)
+    #: What is written besides the table and metrics (``[output]``).
     output: tables.OutputSpec = field(default_factory=tables.OutputSpec)
+    #: Thresholds of the surveillance metrics (``[metrics]``, computed by
+    #: :mod:`uavsim.mission.metrics`).
     metrics: tables.MetricsParams = field(default_factory=tables.MetricsParams)
+    #: Seed of every random stream of the run [-], ``>= 0``.
     seed: int = 0
+    #: Free text.
     description: str = ""
+    #: ``{"pid": {"gains": {...}}, "lqr": {"weights": {...}}}``: the ``[controller.NAME.TABLE]``
+    #: tables (what ``uavsim tune --optimize`` prints), overriding default gains.
     controller: Mapping[str, Any] = field(default_factory=dict)
 
     def with_settings(self, settings: Settings) -> Scenario:

@@ -16,6 +16,7 @@ from typing import Any
 
 from uavsim.models.battery import BatteryParams
 from uavsim.models.grid import Grid
+from uavsim.models.options import check_bounds, check_choice
 from uavsim.models.sensor import SensorParams
 from uavsim.models.wind import WindModel, dryden_low_altitude
 from uavsim.planner.ergodic_metric import DEFAULT_MODES
@@ -54,15 +55,13 @@ class MapSpec:
     ----------
     width_m, height_m : float
         Extent along x (east) and y (north) [m], ``> 0``; whole multiples of ``cell_m``.
-    cell_m : float
-        Cell edge length [m], ``> 0``.
-    topology : str
-        Neighbourhood of the evidence-map diffusion, ``"square"`` or ``"hex"``.
     """
 
     width_m: float
     height_m: float
+    #: Cell edge length [m], ``> 0``.
     cell_m: float = 1.0
+    #: Neighbourhood of the evidence-map diffusion, ``"square"`` or ``"hex"``.
     topology: str = "square"
 
     @property
@@ -77,24 +76,15 @@ class MapSpec:
 
 @dataclass(frozen=True)
 class TimingSpec:
-    """Mission length and loop rates.
+    """Mission length and loop rates."""
 
-    Attributes
-    ----------
-    duration_s : float
-        Simulated mission time [s], ``> 0``.
-    planner_hz : float
-        Planner ticks per second [Hz], ``> 0`` (the paper: 5).
-    physics_hz : int
-        Physics steps per second [Hz]; a whole multiple of ``planner_hz`` and
-        ``control_hz``.
-    control_hz : int
-        Controller updates per second [Hz]; divides ``physics_hz``.
-    """
-
+    #: Simulated mission time [s], ``> 0``.
     duration_s: float
+    #: Planner ticks per second [Hz], ``> 0`` (the paper: 5).
     planner_hz: float
+    #: Physics steps per second [Hz]; a whole multiple of ``planner_hz`` and ``control_hz``.
     physics_hz: int = 240
+    #: Controller updates per second [Hz]; divides ``physics_hz``.
     control_hz: int = 240
 
     @property
@@ -115,129 +105,86 @@ class TimingSpec:
 
 @dataclass(frozen=True)
 class AgentSpec:
-    """One UAV.
+    """One UAV."""
 
-    Attributes
-    ----------
-    name : str
-        Unique name (letters, digits, ``_``, ``-``); used in output column names.
-    start_xy : tuple of float
-        Start position [m], inside the map; the agent starts hovering there at its
-        altitude.
-    altitude_m : float
-        Flight altitude above the ground [m], ``> 0``; held for the whole mission.
-    vehicle : str
-        Vehicle preset, a name of :data:`uavsim.models.quadrotor.VEHICLES` (``"recon"``,
-        ``"cf2x"``).
-    controller : str
-        Tracking controller, a name of :data:`uavsim.control.base.CONTROLLERS`
-        (``"pid"``, ``"lqr"``).
-    waypoints : tuple of (float, float)
-        Pre-programmed waypoints [m], inside the map, visited in order before the
-        planner takes over (each until the agent is within
-        ``planner.arrival_radius_m``).
-    """
-
+    #: Unique name (letters, digits, ``_``, ``-``); used in output column names.
     name: str
+    #: Start position [m], inside the map; the agent starts hovering there at its altitude.
     start_xy: tuple[float, float]
+    #: Flight altitude above the ground [m], ``> 0``; held for the whole mission.
     altitude_m: float
+    #: Vehicle preset, a name of :data:`uavsim.models.quadrotor.VEHICLES` (``"recon"``,
+    #: ``"cf2x"``).
     vehicle: str = "recon"
+    #: Tracking controller, a name of :data:`uavsim.control.base.CONTROLLERS` (``"pid"``,
+    #: ``"lqr"``).
     controller: str = "pid"
+    #: Pre-programmed waypoints [m], inside the map, visited in order before the planner takes over
+    #: (each until the agent is within ``planner.arrival_radius_m``).
     waypoints: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """The camera: the score model's parameters and the raycast options.
+    """The camera: the score model's parameters and the raycast options."""
 
-    Attributes
-    ----------
-    params : SensorParams
-        Footprint, image quality, scores and position noise (``uavsim.models.sensor``).
-    occlusion_lattice_m : float
-        Spacing of the occlusion ray lattice [m], ``> 0`` (never finer than a cell).
-    gimbal_stabilised : bool
-        True: the camera looks straight down whatever the vehicle's attitude.
-    """
-
+    #: Footprint, image quality, scores and position noise (``uavsim.models.sensor``).
     params: SensorParams = field(default_factory=SensorParams)
+    #: Spacing of the occlusion ray lattice [m], ``> 0`` (never finer than a cell).
     occlusion_lattice_m: float = 3.0
+    #: True: the camera looks straight down whatever the vehicle's attitude.
     gimbal_stabilised: bool = True
 
 
 @dataclass(frozen=True)
 class PlannerSpec:
-    """The planner and the mission steps around it.
+    """The planner and the mission steps around it."""
 
-    Attributes
-    ----------
-    name : str
-        Waypoint rule, a name of :data:`uavsim.planner.registry.PLANNERS`: ``"aif"`` (the
-        paper), ``"aif-literal"`` (the paper with the literal likelihood whatever
-        ``likelihood`` says), ``"lawnmower"``, ``"random"``, ``"greedy"``, ``"efe"``, the
-        patrols, the planners of the literature (``"decay-coverage"``, ``"ergodic"``,
-        ``"importance"``), the ``"learned"`` policy, or a plug-in's. Every planner flies on
-        the same evidence map.
-    likelihood : str
-        ``"pignistic"``: ``p(phi|T) = (1 + s_t - s_f) / 2``; ``"literal"``: the paper's
-        eq. (22), ``p(phi|T) = s_t`` (the evidence map's generative process).
-    step_m : float or None
-        Distance from the agent to the next waypoint [m]; ``None``: half the sensor
-        radius at the agent's altitude (see :meth:`Scenario.step_m_for`).
-    assumed_targets : int or None
-        Targets assumed for the prior ``eps = assumed / cells`` [-], ``>= 1`` and fewer
-        than the cells; ``None``: the number of targets in the scenario, at least 1
-        (see :meth:`Scenario.assumed_targets`).
-    min_separation_m : float
-        Minimum distance kept between agents' waypoints [m], ``>= 0``.
-    tick_policy : str
-        ``"every_tick"``: a new waypoint at every planner tick (the paper);
-        ``"on_arrival"``: keep the waypoint until the agent is within
-        ``arrival_radius_m`` of it.
-    arrival_radius_m : float
-        Horizontal distance at which a waypoint counts as reached [m], ``> 0``
-        (pre-programmed
-        waypoints, the ``on_arrival`` policy, and the planners' own goals).
-    options : mapping of str to value
-        The named planner's options (the ``[planner.options]`` table), checked by the
-        planner's registration; resolved scenarios list every option with its default.
-        Options belong to one planner: changing ``name`` drops them unless new ones are
-        set too.
-    """
-
+    #: Waypoint rule, a name of :data:`uavsim.planner.registry.PLANNERS`: ``"aif"`` (the paper),
+    #: ``"aif-literal"`` (the paper with the literal likelihood whatever ``likelihood`` says),
+    #: ``"lawnmower"``, ``"random"``, ``"greedy"``, ``"efe"``, the patrols, the planners of the
+    #: literature (``"decay-coverage"``, ``"ergodic"``, ``"importance"``), the ``"learned"``
+    #: policy, or a plug-in's. Every planner flies on the same evidence map.
     name: str = "aif"
+    #: ``"pignistic"``: ``p(phi|T) = (1 + s_t - s_f) / 2``; ``"literal"``: the paper's eq. (22),
+    #: ``p(phi|T) = s_t`` (the evidence map's generative process).
     likelihood: str = "pignistic"
+    #: Distance from the agent to the next waypoint [m]; ``None``: half the sensor radius at the
+    #: agent's altitude (see :meth:`Scenario.step_m_for`).
     step_m: float | None = None
+    #: Targets assumed for the prior ``eps = assumed / cells`` [-], ``>= 1`` and fewer than the
+    #: cells; ``None``: the number of targets in the scenario, at least 1 (see
+    #: :meth:`Scenario.assumed_targets`).
     assumed_targets: int | None = None
+    #: Minimum distance kept between agents' waypoints [m], ``>= 0``.
     min_separation_m: float = 10.0
+    #: ``"every_tick"``: a new waypoint at every planner tick (the paper); ``"on_arrival"``: keep
+    #: the waypoint until the agent is within ``arrival_radius_m`` of it.
     tick_policy: str = "every_tick"
+    #: Horizontal distance at which a waypoint counts as reached [m], ``> 0`` (pre-programmed
+    #: waypoints, the ``on_arrival`` policy, and the planners' own goals).
     arrival_radius_m: float = 5.0
+    #: The named planner's options (the ``[planner.options]`` table), checked by the planner's
+    #: registration; resolved scenarios list every option with its default. Options belong to one
+    #: planner: changing ``name`` drops them unless new ones are set too.
     options: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
 class WindSpec:
-    """Wind acting on the vehicles.
+    """Wind acting on the vehicles."""
 
-    Attributes
-    ----------
-    enabled : bool
-        False: still air, whatever the other fields say.
-    mean_xy : tuple of float
-        Mean horizontal wind velocity [m/s], ENU (the direction the air moves to).
-    gust_intensity_m_s : float
-        Standard deviation of the horizontal gusts [m/s], ``>= 0``; the vertical one
-        follows the low-altitude Dryden ratio and the length scales follow the agent's
-        altitude (:func:`uavsim.models.wind.dryden_low_altitude`).
-    """
-
+    #: False: still air, whatever the other fields say.
     enabled: bool = False
+    #: Mean horizontal wind velocity [m/s], ENU (the direction the air moves to).
     mean_xy: tuple[float, float] = (0.0, 0.0)
+    #: Standard deviation of the horizontal gusts [m/s], ``>= 0``; the vertical one follows the
+    #: low-altitude Dryden ratio and the length scales follow the agent's altitude
+    #: (:func:`uavsim.models.wind.dryden_low_altitude`).
     gust_intensity_m_s: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.gust_intensity_m_s >= 0:
-            raise ValueError(f"gust_intensity_m_s: must be >= 0, got {self.gust_intensity_m_s!r}")
+        check_bounds(self, gust_intensity_m_s=">= 0")
 
     def wind_model(self, altitude_m: float) -> WindModel | None:
         """The :class:`uavsim.models.wind.WindModel` at an altitude, or ``None`` when disabled.
@@ -258,26 +205,18 @@ class WindSpec:
 
 @dataclass(frozen=True)
 class BatterySpec:
-    """The agents' batteries (every agent carries the same pack).
+    """The agents' batteries (every agent carries the same pack)."""
 
-    Attributes
-    ----------
-    capacity_wh : float or None
-        Rated energy of each agent's pack [Wh]; unset: no battery limit (energy is
-        still counted). The recon vehicle's DJI TB47D pack holds 99.9 Wh.
-    usable_fraction : float
-        Share of the capacity the mission may spend before the flight ends [-], in
-        (0, 1]; the rest is the reserve a landing flies on.
-    on_empty : str
-        What an agent does when its usable energy is spent: ``"land"`` (descends and
-        stops, rotors off on touch-down) or ``"lost"`` (rotors cut: it falls).
-    landing_speed_m_s : float
-        Speed limit while landing [m/s], ``> 0``.
-    """
-
+    #: Rated energy of each agent's pack [Wh]; unset: no battery limit (energy is still counted).
+    #: The recon vehicle's DJI TB47D pack holds 99.9 Wh.
     capacity_wh: float | None = None
+    #: Share of the capacity the mission may spend before the flight ends [-], in (0, 1]; the rest
+    #: is the reserve a landing flies on.
     usable_fraction: float = 0.8
+    #: What an agent does when its usable energy is spent: ``"land"`` (descends and stops, rotors
+    #: off on touch-down) or ``"lost"`` (rotors cut: it falls).
     on_empty: str = "land"
+    #: Speed limit while landing [m/s], ``> 0``.
     landing_speed_m_s: float = 1.0
 
     def __post_init__(self) -> None:
@@ -285,12 +224,8 @@ class BatterySpec:
             raise ValueError(f"capacity_wh: must be > 0 or unset, got {self.capacity_wh!r}")
         if not 0.0 < self.usable_fraction <= 1.0:
             raise ValueError(f"usable_fraction: must be in (0, 1], got {self.usable_fraction!r}")
-        if self.on_empty not in ON_BATTERY_EMPTY:
-            raise ValueError(
-                f"on_empty: must be one of {', '.join(ON_BATTERY_EMPTY)}, got {self.on_empty!r}"
-            )
-        if not self.landing_speed_m_s > 0:
-            raise ValueError(f"landing_speed_m_s: must be > 0, got {self.landing_speed_m_s!r}")
+        check_choice(self, "on_empty", ON_BATTERY_EMPTY)
+        check_bounds(self, landing_speed_m_s="> 0")
 
     @property
     def params(self) -> BatteryParams | None:
@@ -302,35 +237,24 @@ class BatterySpec:
 
 @dataclass(frozen=True)
 class OutputSpec:
-    """What a run writes besides its table and metrics.
+    """What a run writes besides its table and metrics."""
 
-    Attributes
-    ----------
-    figures : bool
-        Write the paper-style figures at the end of the run.
-    snapshot_every_s : float or None
-        Also write figures every this many simulated seconds [s], at least the planner
-        period; ``None``: only at the end.
-    dpi : float
-        Resolution of the figures [1/in], in [50, 1200].
-    formats : tuple of str
-        Figure formats, any of ``"png"``, ``"pdf"``, ``"svg"``.
-    columns : int
-        Figure width [-]: 1 (a single column of a two-column paper, 3.5 in) or 2 (7.16 in).
-    snapshots : bool
-        Keep a downsampled record of the mission (``snapshots.npz``), from which
-        ``uavsim replay`` draws an animation.
-    replay : bool
-        Also write the replay (``replay.gif`` and ``replay.mp4``) at the end of the run;
-        needs ``snapshots``.
-    """
-
+    #: Write the paper-style figures at the end of the run.
     figures: bool = True
+    #: Also write figures every this many simulated seconds [s], at least the planner period;
+    #: ``None``: only at the end.
     snapshot_every_s: float | None = None
+    #: Resolution of the figures [1/in], in [50, 1200].
     dpi: float = 300.0
+    #: Figure formats, any of ``"png"``, ``"pdf"``, ``"svg"``.
     formats: tuple[str, ...] = ("png",)
+    #: Figure width [-]: 1 (a single column of a two-column paper, 3.5 in) or 2 (7.16 in).
     columns: int = 1
+    #: Keep a downsampled record of the mission (``snapshots.npz``), from which ``uavsim replay``
+    #: draws an animation.
     snapshots: bool = True
+    #: Also write the replay (``replay.gif`` and ``replay.mp4``) at the end of the run; needs
+    #: ``snapshots``.
     replay: bool = False
 
     def __post_init__(self) -> None:
@@ -352,45 +276,29 @@ class OutputSpec:
 
 @dataclass(frozen=True)
 class MetricsParams:
-    """Options of the surveillance metrics.
+    """Options of the surveillance metrics."""
 
-    Attributes
-    ----------
-    stale_threshold_s : float
-        Idleness above which a cell counts as stale [s].
-    warmup_s : float
-        Ticks before this time are left out of ``worst_idleness_s`` [s].
-    hold_radius_m : float
-        A target is held when the belief reaches ``hold_belief`` within this distance of
-        its true position [m].
-    hold_belief : float
-        Fused basic belief ``m_t`` that counts as holding a target [-], in (0, 1].
-    sample_hz : float
-        Rate of the full-grid samples of the Brier score [Hz].
-    ergodicity_modes : int
-        Cosine modes per axis of ``ergodicity`` [-], ``>= 1``; with the default 20 the
-        shortest wavelength resolved on the widest family map (960 m) is about the
-        smallest footprint diameter of the families (100 m).
-    """
-
+    #: Idleness above which a cell counts as stale [s].
     stale_threshold_s: float = 60.0
+    #: Ticks before this time are left out of ``worst_idleness_s`` [s].
     warmup_s: float = 10.0
+    #: A target is held when the belief reaches ``hold_belief`` within this distance of its true
+    #: position [m].
     hold_radius_m: float = 10.0
+    #: Fused basic belief ``m_t`` that counts as holding a target [-], in (0, 1].
     hold_belief: float = 0.3
+    #: Rate of the full-grid samples of the Brier score [Hz].
     sample_hz: float = 1.0
+    #: Cosine modes per axis of ``ergodicity`` [-], ``>= 1``; with the default 20 the shortest
+    #: wavelength resolved on the widest family map (960 m) is about the smallest footprint
+    #: diameter of the families (100 m).
     ergodicity_modes: int = DEFAULT_MODES
 
     def __post_init__(self) -> None:
-        if not self.stale_threshold_s >= 0:
-            raise ValueError(f"stale_threshold_s: must be >= 0, got {self.stale_threshold_s!r}")
-        if not self.warmup_s >= 0:
-            raise ValueError(f"warmup_s: must be >= 0, got {self.warmup_s!r}")
-        if not self.hold_radius_m > 0:
-            raise ValueError(f"hold_radius_m: must be > 0, got {self.hold_radius_m!r}")
+        check_bounds(self, stale_threshold_s=">= 0", warmup_s=">= 0", hold_radius_m="> 0")
         if not 0.0 < self.hold_belief <= 1.0:
             raise ValueError(f"hold_belief: must be in (0, 1], got {self.hold_belief!r}")
-        if not self.sample_hz > 0:
-            raise ValueError(f"sample_hz: must be > 0, got {self.sample_hz!r}")
+        check_bounds(self, sample_hz="> 0")
         if isinstance(self.ergodicity_modes, bool) or not (
             int(self.ergodicity_modes) == self.ergodicity_modes and self.ergodicity_modes >= 1
         ):

@@ -82,29 +82,19 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class VehicleSpec:
-    """One vehicle of a fleet.
+    """One vehicle of a fleet."""
 
-    Attributes
-    ----------
-    params : QuadrotorParams
-        Vehicle parameters.
-    start : tuple of 3 floats
-        Start position, world ENU [m]; the vehicle starts hovering there.
-    controller : str
-        Controller name (a key of :data:`uavsim.control.registry.CONTROLLERS`).
-    control_hz : int or None
-        Controller rate [Hz]; ``None`` uses the fleet's ``control_hz``.
-    options : dict
-        Keyword options for the controller constructor (gains, weights...).
-    yaw : float
-        Heading [rad], held throughout.
-    """
-
+    #: Vehicle parameters.
     params: QuadrotorParams
+    #: Start position, world ENU [m]; the vehicle starts hovering there.
     start: tuple[float, float, float]
+    #: Controller name (a key of :data:`uavsim.control.registry.CONTROLLERS`).
     controller: str = "pid"
+    #: Controller rate [Hz]; ``None`` uses the fleet's ``control_hz``.
     control_hz: int | None = None
+    #: Keyword options for the controller constructor (gains, weights...).
     options: dict[str, Any] = field(default_factory=dict)
+    #: Heading [rad], held throughout.
     yaw: float = 0.0
 
 

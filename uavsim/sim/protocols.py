@@ -26,20 +26,13 @@ __all__ = ["Fleet", "Sensor", "TargetBodies", "World"]
 
 @runtime_checkable
 class World(Protocol):
-    """A physics world (one PyBullet client).
+    """A physics world (one PyBullet client)."""
 
-    Attributes
-    ----------
-    client : int
-        The physics client id the sensor's rays and the bodies use.
-    physics_hz : int
-        Physics rate [Hz].
-    dt : float
-        Physics step [s].
-    """
-
+    #: The physics client id the sensor's rays and the bodies use.
     client: int
+    #: Physics rate [Hz].
     physics_hz: int
+    #: Physics step [s].
     dt: float
 
     def close(self) -> None:

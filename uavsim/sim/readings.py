@@ -18,42 +18,27 @@ __all__ = ["Detection", "LiveTarget", "SensorReading"]
 
 @dataclass(frozen=True)
 class LiveTarget:
-    """A target body still in the simulation, as the sensor needs it.
+    """A target body still in the simulation, as the sensor needs it."""
 
-    Attributes
-    ----------
-    index : int
-        The target's index in the scenario.
-    body_id : int
-        PyBullet body id.
-    xy : tuple of float
-        True ground position [m].
-    center_z : float
-        Height of the box centre above the ground [m] (the sensor aims its ray there).
-    """
-
+    #: The target's index in the scenario.
     index: int
+    #: PyBullet body id.
     body_id: int
+    #: True ground position [m].
     xy: tuple[float, float]
+    #: Height of the box centre above the ground [m] (the sensor aims its ray there).
     center_z: float
 
 
 @dataclass(frozen=True)
 class Detection:
-    """One detected target in a reading.
+    """One detected target in a reading."""
 
-    Attributes
-    ----------
-    target_index : int
-        Index of the target in the scenario; ``-1`` for a false detection.
-    true_xy : tuple of float or None
-        True ground position [m]; ``None`` for a false detection.
-    estimate_xy : tuple of float
-        Estimated ground position [m] (what the planner gets).
-    """
-
+    #: Index of the target in the scenario; ``-1`` for a false detection.
     target_index: int
+    #: True ground position [m]; ``None`` for a false detection.
     true_xy: tuple[float, float] | None
+    #: Estimated ground position [m] (what the planner gets).
     estimate_xy: tuple[float, float]
 
     @property
@@ -64,38 +49,26 @@ class Detection:
 
 @dataclass(frozen=True)
 class SensorReading:
-    """What one camera saw at one instant.
+    """What one camera saw at one instant."""
 
-    Attributes
-    ----------
-    camera_xyz : tuple of float
-        Camera position [m].
-    nadir_xy : tuple of float
-        Footprint centre on the ground [m].
-    altitude_m : float
-        Camera height above the ground [m].
-    radius_m : float
-        Footprint radius [m] (0 when the camera is not above the ground).
-    window : Window
-        ``grid.window(nadir_xy, radius_m)``: the block of cells ``visible`` covers.
-    detections : tuple of Detection
-        True detections by ascending target index, then false ones.
-    visible : ndarray of bool, shape window.shape, or None
-        Cells not hidden by occluders; ``None`` when nothing is hidden.
-    raycast_indices : tuple of int
-        Targets that were in the footprint (and got a ray), detected or not.
-    n_rays : int
-        Rays cast for this reading.
-    """
-
+    #: Camera position [m].
     camera_xyz: tuple[float, float, float]
+    #: Footprint centre on the ground [m].
     nadir_xy: tuple[float, float]
+    #: Camera height above the ground [m].
     altitude_m: float
+    #: Footprint radius [m] (0 when the camera is not above the ground).
     radius_m: float
+    #: ``grid.window(nadir_xy, radius_m)``: the block of cells ``visible`` covers.
     window: Window
+    #: True detections by ascending target index, then false ones.
     detections: tuple[Detection, ...]
+    #: Cells not hidden by occluders; ``None`` when nothing is hidden; an array of bool, shape
+    #: ``window.shape``.
     visible: NDArray[np.bool_] | None
+    #: Targets that were in the footprint (and got a ray), detected or not.
     raycast_indices: tuple[int, ...]
+    #: Rays cast for this reading.
     n_rays: int
 
     @property

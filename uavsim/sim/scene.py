@@ -63,22 +63,15 @@ class TargetBodies:
     """The target boxes of one client, kept in step with the target positions.
 
     Create with :func:`create_target_bodies`.
-
-    Attributes
-    ----------
-    client_id : int
-        PyBullet client the bodies live in.
-    specs : tuple of TargetSpec
-        The targets, in scenario order.
-    body_ids : list of (int or None)
-        Body id per target; ``None`` once a target has been removed.
-    positions : ndarray, shape (n, 2)
-        Last ground positions set [m].
     """
 
+    #: PyBullet client the bodies live in.
     client_id: int
+    #: The targets, in scenario order.
     specs: tuple[TargetSpec, ...]
+    #: Body id per target; ``None`` once a target has been removed.
     body_ids: list[int | None]
+    #: Last ground positions set [m]; an array, shape ``(n, 2)``.
     positions: NDArray[np.float64] = field(repr=False)
 
     @property
@@ -188,17 +181,11 @@ def create_target_bodies(
 
 @dataclass(frozen=True)
 class OccluderBodies:
-    """The occluder boxes of one client.
+    """The occluder boxes of one client."""
 
-    Attributes
-    ----------
-    client_id : int
-        PyBullet client.
-    body_ids : tuple of int
-        Body id per occluder, in scenario order.
-    """
-
+    #: PyBullet client.
     client_id: int
+    #: Body id per occluder, in scenario order.
     body_ids: tuple[int, ...]
 
 

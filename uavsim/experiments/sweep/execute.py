@@ -29,26 +29,18 @@ __all__ = ["Execute", "JobOutput", "OnDone", "executor", "run_job"]
 
 @dataclass(frozen=True)
 class JobOutput:
-    """What a worker sends back for one run (nothing is written on the worker's disk).
+    """What a worker sends back for one run (nothing is written on the worker's disk)."""
 
-    Attributes
-    ----------
-    run_id : str
-    key : str
-        The run's identity as the worker computed it (its own code version).
-    code_version : str
-        The worker's code version.
-    metrics : dict
-        The run's ``metrics.json`` content.
-    files : dict of str to bytes
-        Every file of the run folder (``scenario.toml``, ``ticks.csv``,
-        ``metrics.json``, figures) by name.
-    """
-
+    #: The run's folder name in the sweep.
     run_id: str
+    #: The run's identity as the worker computed it (its own code version).
     key: str
+    #: The worker's code version.
     code_version: str
+    #: The run's ``metrics.json`` content.
     metrics: dict[str, Any]
+    #: Every file of the run folder (``scenario.toml``, ``ticks.csv``, ``metrics.json``, figures)
+    #: by name.
     files: dict[str, bytes]
 
 

@@ -37,47 +37,30 @@ _DRAWN_KEYS = ("agents", "targets", "occluders", "seed")
 
 @dataclass(frozen=True)
 class SweepJob:
-    """One run of a sweep.
+    """One run of a sweep."""
 
-    Attributes
-    ----------
-    run_id : str
-        Folder name of the run, from the swept values.
-    scenario : str
-        Built-in scenario name or scenario file path; or, when ``source`` is
-        ``"family"``, the family's name or file.
-    values : tuple of (str, value)
-        The swept values of this run, in spec order (the source first).
-    settings : tuple of (str, value)
-        Scenario key paths and values to set (fixed ones, then swept ones).
-    source : str
-        ``"scenario"`` or ``"family"``.
-    """
-
+    #: Folder name of the run, from the swept values.
     run_id: str
+    #: Built-in scenario name or scenario file path; or, when ``source`` is ``"family"``, the
+    #: family's name or file.
     scenario: str
+    #: The swept values of this run, in spec order (the source first).
     values: tuple[tuple[str, Any], ...]
+    #: Scenario key paths and values to set (fixed ones, then swept ones).
     settings: tuple[tuple[str, Any], ...]
+    #: ``"scenario"`` or ``"family"``.
     source: str = "scenario"
 
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """A validated sweep specification.
+    """A validated sweep specification."""
 
-    Attributes
-    ----------
-    name : str
-        Sweep name.
-    axes : tuple of (str, tuple)
-        Swept keys (as written, the source, ``scenario`` or ``family``, first) and
-        their values.
-    fixed : tuple of (str, value)
-        Scenario key paths set in every run.
-    """
-
+    #: Sweep name.
     name: str
+    #: Swept keys (as written, the source, ``scenario`` or ``family``, first) and their values.
     axes: tuple[tuple[str, tuple[Any, ...]], ...]
+    #: Scenario key paths set in every run.
     fixed: tuple[tuple[str, Any], ...] = ()
 
     @property

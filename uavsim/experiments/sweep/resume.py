@@ -37,30 +37,20 @@ ASIDE_DIR = "aside"
 
 @dataclass
 class SweepResult:
-    """Outcome of :func:`uavsim.experiments.sweep.run_sweep`.
+    """Outcome of :func:`uavsim.experiments.sweep.run_sweep`."""
 
-    Attributes
-    ----------
-    rows : list of dict
-        Results rows of every finished run, in job order.
-    ran : list of str
-        Run ids flown by this call.
-    reflown : list of str
-        Those of ``ran`` whose folder held a run of another identity (or an unfinished
-        one), moved aside first.
-    reused : list of str
-        Run ids whose finished run of the same identity was reused.
-    kept_aside : list of str
-        Folders moved into ``DIR/aside`` by this call (their paths relative to ``DIR``).
-    failed : dict of str to str
-        Run id -> one-line error of the runs that failed.
-    """
-
+    #: Results rows of every finished run, in job order.
     rows: list[dict[str, Any]] = field(default_factory=list)
+    #: Run ids flown by this call.
     ran: list[str] = field(default_factory=list)
+    #: Those of ``ran`` whose folder held a run of another identity (or an unfinished one), moved
+    #: aside first.
     reflown: list[str] = field(default_factory=list)
+    #: Run ids whose finished run of the same identity was reused.
     reused: list[str] = field(default_factory=list)
+    #: Folders moved into ``DIR/aside`` by this call (their paths relative to ``DIR``).
     kept_aside: list[str] = field(default_factory=list)
+    #: Run id -> one-line error of the runs that failed.
     failed: dict[str, str] = field(default_factory=dict)
 
     def report(self) -> str:

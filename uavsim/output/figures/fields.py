@@ -49,7 +49,7 @@ from uavsim.output.figures.maps import (
     time_title,
 )
 from uavsim.output.figures.save import save_figure, styled
-from uavsim.output.figures.scales import Scale, color_scale
+from uavsim.output.figures.scales import Scale, color_scale, finite_within
 from uavsim.output.figures.style import DEFAULT_STYLE, FigureStyle
 
 __all__ = [
@@ -71,31 +71,20 @@ UNOBSERVED_LABEL = "not observed this tick"
 # scales.ColorScale): a documentation convention, no logic to share.
 @dataclass(frozen=True)
 class FieldFigure:
-    """What sets one map-field figure apart from the others.
+    """What sets one map-field figure apart from the others."""
 
-    Attributes
-    ----------
-    title : str
-        Title (the simulated time is appended when known).
-    quantity : str
-        The colour bar's quantity and unit.
-    cmap : str
-        Name of a matplotlib colour map.
-    scale : Scale
-        The rule of its colour limits.
-    observed_only : bool
-        Defined only in the cells observed at the last tick: the others are drawn in
-        :data:`UNOBSERVED_COLOR`, with a legend entry.
-    marks_argmin : bool
-        Mark the argmin of ``F`` (by default the field's own argmin over the observed
-        cells).
-    """
-
+    #: Title (the simulated time is appended when known).
     title: str
+    #: The colour bar's quantity and unit.
     quantity: str
+    #: Name of a matplotlib colour map.
     cmap: str
+    #: The rule of its colour limits.
     scale: Scale
+    #: Defined only in the cells observed at the last tick: the others are drawn in
+    #: :data:`UNOBSERVED_COLOR`, with a legend entry.
     observed_only: bool = False
+    #: Mark the argmin of ``F`` (by default the field's own argmin over the observed cells).
     marks_argmin: bool = False
 
 
@@ -222,12 +211,7 @@ def plot_field(
     data = np.asarray(values, dtype=np.float64)
     if data.ndim != 2:
         raise ValueError(f"{figure.quantity}: expected a 2-D field, got shape {data.shape}")
-    shown = np.isfinite(data)
-    if observed is not None:
-        obs = np.asarray(observed, dtype=bool)
-        if obs.shape != data.shape:
-            raise ValueError(f"observed: shape {obs.shape} differs from the field's {data.shape}")
-        shown &= obs
+    shown = finite_within(data, observed, "observed")
     if argmin_xy is None and figure.marks_argmin:
         argmin_xy = field_argmin_xy(data, shown, extent_m)
     scale = color_scale(data, shown, figure.scale)

@@ -23,18 +23,6 @@ __all__ = ["ProgressSeries", "plot_progress"]
 class ProgressSeries:
     """Mission progress against time, for ``fig8_progress``.
 
-    Attributes
-    ----------
-    t_s : ndarray, shape (n,)
-        Simulated times, strictly increasing [s].
-    coverage : ndarray, shape (n,)
-        Fraction of the map's cells observed at least once up to ``t_s``, in [0, 1].
-    mean_idleness_s : ndarray, shape (n,)
-        Mean over the cells of the time since each was last observed [s], >= 0.
-    detections : ndarray, shape (n,)
-        Number of targets detected at least once up to ``t_s`` (the mission's
-        ``targets_detected``), non-decreasing, >= 0.
-
     Raises
     ------
     ValueError
@@ -42,9 +30,16 @@ class ProgressSeries:
         names the argument.
     """
 
+    #: Simulated times, strictly increasing [s]; an array, shape ``(n,)``.
     t_s: NDArray[np.float64]
+    #: Fraction of the map's cells observed at least once up to ``t_s``, in [0, 1]; an array, shape
+    #: ``(n,)``.
     coverage: NDArray[np.float64]
+    #: Mean over the cells of the time since each was last observed [s], >= 0; an array, shape
+    #: ``(n,)``.
     mean_idleness_s: NDArray[np.float64]
+    #: Number of targets detected at least once up to ``t_s`` (the mission's ``targets_detected``),
+    #: non-decreasing, >= 0; an array, shape ``(n,)``.
     detections: NDArray[np.float64]
 
     def __post_init__(self) -> None:

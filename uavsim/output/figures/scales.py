@@ -37,6 +37,7 @@ __all__ = [
     "ColorScale",
     "Scale",
     "color_scale",
+    "finite_within",
     "log_limits",
     "log_scale",
     "robust_limits",
@@ -69,21 +70,14 @@ class Scale(Enum):
 # documentation convention, no logic to share.
 @dataclass(frozen=True)
 class ColorScale:
-    """A colour normalisation and the words that state it on the colour bar.
+    """A colour normalisation and the words that state it on the colour bar."""
 
-    Attributes
-    ----------
-    norm : Normalize
-        Linear or log normalisation with its limits.
-    note : str
-        How the limits were chosen, printed under the colour bar's quantity.
-    extend : str
-        Colour-bar ``extend`` ("neither", "min", "max", "both"): triangles for values
-        outside the limits.
-    """
-
+    #: Linear or log normalisation with its limits.
     norm: Normalize
+    #: How the limits were chosen, printed under the colour bar's quantity.
     note: str
+    #: Colour-bar ``extend`` ("neither", "min", "max", "both"): triangles for values outside the
+    #: limits.
     extend: str
 
 
@@ -169,22 +163,30 @@ def log_limits(
     return vmax * 10.0**-decades, vmax
 
 
-def _finite_cells(values: ArrayLike, mask: ArrayLike | None) -> NDArray[np.float64]:
-    """The finite cells of a field, those of ``mask`` only when given, 1-D float64.
+def finite_within(
+    data: NDArray[np.float64], mask: ArrayLike | None, name: str = "mask"
+) -> NDArray[np.bool_]:
+    """Where ``data`` is finite and, when given, ``mask`` (named ``name``) is true.
 
     Raises
     ------
     ValueError
-        A ``mask`` of another shape than the field.
+        A ``mask`` of another shape than ``data``.
     """
-    data = np.asarray(values, dtype=np.float64)
     ok = np.isfinite(data)
     if mask is not None:
         m = np.asarray(mask, dtype=bool)
         if m.shape != data.shape:
-            raise ValueError(f"mask: shape {m.shape} differs from the field's {data.shape}")
+            raise ValueError(f"{name}: shape {m.shape} differs from the field's {data.shape}")
         ok &= m
-    return data[ok]
+    return ok
+
+
+def _finite_cells(values: ArrayLike, mask: ArrayLike | None) -> NDArray[np.float64]:
+    """The finite cells of a field, those of ``mask`` only when given, 1-D float64
+    (:func:`finite_within`)."""
+    data = np.asarray(values, dtype=np.float64)
+    return data[finite_within(data, mask)]
 
 
 def _widen(lo: float, hi: float) -> tuple[float, float]:

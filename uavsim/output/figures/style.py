@@ -119,37 +119,28 @@ def check_formats(formats: Sequence[str], known: Sequence[str]) -> tuple[str, ..
 class FigureStyle:
     """How figures look and which files they become.
 
-    Attributes
-    ----------
-    dpi : float
-        Resolution of the PNG files (and of images embedded in PDF/SVG) [dots per inch],
-        in ``[50, 1200]``.
-    formats : tuple of str
-        Any non-empty, duplicate-free selection of :data:`FORMATS` (``"png"``, ``"pdf"``,
-        ``"svg"``); one file per format, same stem.
-    columns : int
-        1: figures as wide as one column of a two-column paper (3.5 in); 2: as wide as
-        the text (7.16 in).
-    font_size_pt : float
-        Base font size [pt], in ``[5, 14]``; tick labels and legends are 1 pt smaller.
-        8 pt at one column is about the size of a paper's caption text.
-    colors : tuple of str
-        Colour cycle (one colour per agent, in order); matplotlib colour strings.
-    max_waypoints : int
-        At most this many waypoint markers per agent in the trajectory figure (evenly
-        thinned); 0 draws none.
-
     Raises
     ------
     ValueError
         A field is out of range; the message names it.
     """
 
+    #: Resolution of the PNG files (and of images embedded in PDF/SVG) [dots per inch], in
+    #: ``[50, 1200]``.
     dpi: float = 300.0
+    #: Any non-empty, duplicate-free selection of :data:`FORMATS` (``"png"``, ``"pdf"``,
+    #: ``"svg"``); one file per format, same stem.
     formats: tuple[str, ...] = ("png",)
+    #: 1: figures as wide as one column of a two-column paper (3.5 in); 2: as wide as the text
+    #: (7.16 in).
     columns: int = 1
+    #: Base font size [pt], in ``[5, 14]``; tick labels and legends are 1 pt smaller. 8 pt at one
+    #: column is about the size of a paper's caption text.
     font_size_pt: float = 8.0
+    #: Colour cycle (one colour per agent, in order); matplotlib colour strings.
     colors: tuple[str, ...] = AGENT_COLORS
+    #: At most this many waypoint markers per agent in the trajectory figure (evenly thinned); 0
+    #: draws none.
     max_waypoints: int = MAX_WAYPOINT_MARKERS
 
     def __post_init__(self) -> None:

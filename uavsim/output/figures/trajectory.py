@@ -46,34 +46,28 @@ __all__ = ["Tracks", "plot_trajectory", "thin_waypoints", "waypoint_cap"]
 class Tracks:
     """Everything that moves over the map (and the occluders), for the trajectory figure.
 
-    Attributes
-    ----------
-    agents : mapping of str to ndarray, shape (n, 2) or (n, 3)
-        Each agent's recorded positions [m], by name, in scenario order (z is ignored).
-    targets : sequence of ndarray, shape (n, 2)
-        Each target's true positions [m]; NaN rows after it left the map.
-    waypoints : mapping of str to ndarray, shape (k, 2)
-        Waypoints each agent has been given [m] (optional; e.g. one row per tick,
-        repeats are dropped before thinning).
-    argmin_xy : ndarray, shape (a, 2) or None
-        Current argmin of ``F`` per agent [m] (NaN rows are skipped).
-    occluders : array_like, shape (o, 4)
-        Occluders as ``(center_x, center_y, size_x, size_y)`` [m] (e.g. from the
-        scenario's ``center_xy`` and the first two of ``size_xyz``); sizes > 0.
-    footprints : mapping of str to (float, float, float)
-        Each agent's last sensor footprint as ``(x, y, radius_m)`` [m], by agent name.
-
     Raises
     ------
     ValueError
         ``occluders`` or ``footprints`` malformed; the message names the field.
     """
 
+    #: Each agent's recorded positions [m], by name, in scenario order (z is ignored); an array,
+    #: shape ``(n, 2) or (n, 3)``.
     agents: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+    #: Each target's true positions [m]; NaN rows after it left the map; an array, shape
+    #: ``(n, 2)``.
     targets: Sequence[NDArray[np.float64]] = ()
+    #: Waypoints each agent has been given [m] (optional; e.g. one row per tick, repeats are
+    #: dropped before thinning); an array, shape ``(k, 2)``.
     waypoints: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+    #: Current argmin of ``F`` per agent [m] (NaN rows are skipped); an array, shape
+    #: ``(a, 2) or None``.
     argmin_xy: NDArray[np.float64] | None = None
+    #: Occluders as ``(center_x, center_y, size_x, size_y)`` [m] (e.g. from the scenario's
+    #: ``center_xy`` and the first two of ``size_xyz``); sizes > 0.
     occluders: ArrayLike = ()
+    #: Each agent's last sensor footprint as ``(x, y, radius_m)`` [m], by agent name.
     footprints: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
