@@ -18,7 +18,7 @@ def test_bench_figures_reports_both_runs_and_the_figures_alone(
     report = json.loads(capsys.readouterr().out)
     assert report["scenario"] == "quick" and report["duration_s"] == 1.0
     assert report["repeats"] == 1 and report["limit_s"] == 2.0
-    timings = ("run", "no_figures", "import", "write_all_figures")
+    timings = ("run", "no_figures", "import", "write_all_figures", "write_all_figures_one_process")
     for key in timings:
         timing = report[key]
         assert set(timing) == {"wall_s", "cpu_s", "runs_s"}
@@ -30,6 +30,11 @@ def test_bench_figures_reports_both_runs_and_the_figures_alone(
         inside = report["import"][f"{kind}_s"] + report["write_all_figures"][f"{kind}_s"]
         assert report["figures_s"][kind] == pytest.approx(inside)
     assert report["files"] == len(FIGURE_STEMS)  # one PNG per figure
+    alone, forked = (
+        report[k]["wall_s"] for k in ("write_all_figures_one_process", "write_all_figures")
+    )
+    assert report["round_speedups"] == [pytest.approx(alone / forked)]
+    assert report["speedup"] == pytest.approx(alone / forked)
     assert len(report["load"]) == 2
 
 
@@ -49,6 +54,8 @@ def test_bench_figures_text_gives_every_median_and_the_verdict(
         no_figures=timing(1.75, 1.25),
         imported=timing(0.25, 0.2),
         written=timing(1.5, 1.0),
+        written_alone=timing(2.5, 2.0),
+        round_speedups=(1.5, 2.0, 1.25),
         files=8,
         load=(0.5, 0.75),
     )
@@ -60,8 +67,12 @@ def test_bench_figures_text_gives_every_median_and_the_verdict(
     assert "(1-minute load 0.5 -> 0.75)" in lines[0]
     expected = "run with figures 3.25 / 2.50 [3.25, 4.25, 2.75]"
     assert lines[1].split() == expected.split()
-    assert lines[5].split()[:4] == ["difference", "1.50", "/", "1.25"]
-    assert lines[6].endswith("1.75 s wall-clock, 1.20 s CPU: within the 2 s limit")
+    alone = "in one process 2.50 / 2.00 [2.50, 3.50, 2.00]"
+    assert lines[5].split() == alone.split()
+    assert lines[6].split()[:4] == ["difference", "1.50", "/", "1.25"]
+    speedup = "write_all_figures 1.50x as fast as in one process [1.50, 2.00, 1.25]"
+    assert lines[7].split() == speedup.split()
+    assert lines[8].endswith("1.75 s wall-clock, 1.20 s CPU: within the 2 s limit")
 
 
 @pytest.mark.parametrize("bad", [["--repeats", "0"], ["--duration", "0"]])

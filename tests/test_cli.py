@@ -349,6 +349,23 @@ def test_ctrl_c_while_the_run_folder_is_written(tmp_path: Path) -> None:
     assert (out / "metrics.json").is_file()
 
 
+def test_ctrl_c_while_the_figures_are_drawn_stops_both_drawing_processes(tmp_path: Path) -> None:
+    """Ctrl-C once the first figure is written (the figures drawn in two processes where
+    the machine allows): one line, exit 130, every figure left is a whole PNG, and
+    nothing is written after the command has ended (the drawing child stopped too)."""
+    out = tmp_path / "run"
+    rc, stderr = _interrupt(["run", "quick", "--out", str(out)], lambda: any(out.glob("fig*.png")))
+    _assert_interrupted(rc, stderr)
+    left = sorted(p.name for p in out.iterdir())
+    time.sleep(1.0)
+    assert sorted(p.name for p in out.iterdir()) == left
+    assert not [name for name in left if name.startswith(".") or "partial" in name], left
+    for name in left:
+        if name.endswith(".png"):
+            data = (out / name).read_bytes()
+            assert data.startswith(b"\x89PNG") and data.endswith(b"IEND\xaeB`\x82"), name
+
+
 def _flown_quick() -> object:
     from uavsim.mission.loop import run_mission
     from uavsim.scenario import load_scenario, with_overrides
@@ -375,13 +392,21 @@ def test_write_run_data_are_all_or_nothing(
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["notes.txt"]
 
 
+@pytest.mark.parametrize("forked", [False, True])
 def test_an_interrupt_while_the_figures_are_drawn_keeps_the_data_and_drawn_figures(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, forked: bool
 ) -> None:
     """The run flew and its data are written: stopped after the first figure, the folder
-    keeps the data, that figure, and nothing half-written."""
+    keeps the data, that figure, and nothing half-written. Drawn in two processes, each
+    stops after its first figure (this process's ``fig2_mt_2d``, the child's
+    ``fig2_mt_3d``)."""
+    import uavsim.output.figures.parallel as parallel
     import uavsim.output.figures.save as save
     import uavsim.output.run_folder as run_folder
+
+    if forked and not hasattr(os, "fork"):
+        pytest.skip("no os.fork here")
+    monkeypatch.setattr(parallel, "can_fork", lambda: forked)
 
     result = _flown_quick()
     real_write, saved = save.atomic_write_bytes, []
@@ -398,7 +423,8 @@ def test_an_interrupt_while_the_figures_are_drawn_keeps_the_data_and_drawn_figur
         run_folder.write_run(folder, result, figures=True)  # type: ignore[arg-type]
     left = sorted(p.name for p in (tmp_path / "run").iterdir())
     data = ["metrics.json", "scenario.toml", "snapshots.npz", "ticks.csv"]  # quick keeps a replay
-    assert left == sorted([*data, saved[0].name]), left
+    figures = [saved[0].name, *(["fig2_mt_3d.png"] if forked else [])]
+    assert left == sorted([*data, *figures]), left
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["ticks"] == result.metrics["ticks"]  # type: ignore[attr-defined]
 

@@ -326,12 +326,15 @@ def _run_figures(args: argparse.Namespace) -> int:
         ("run --no-figures", result.no_figures),
         ("import (in the run)", result.imported),
         ("write_all_figures", result.written),
+        ("  in one process", result.written_alone),
     ]
     for label, timing in rows:
         walls = ", ".join(f"{t:.2f}" for t in timing.runs_s)
         print(f"  {label:20s} {timing.wall_s:6.2f} / {timing.cpu_s:5.2f}  [{walls}]")
     (d_wall, d_cpu), (f_wall, f_cpu) = result.difference_s, result.figures_s
     print(f"  {'difference':20s} {d_wall:6.2f} / {d_cpu:5.2f}")
+    rounds = ", ".join(f"{s:.2f}" for s in result.round_speedups)
+    print(f"  write_all_figures {result.speedup:.2f}x as fast as in one process [{rounds}]")
     verdict = "within" if f_wall <= FIGURES_LIMIT_S else "OVER"
     print(
         f"figures ({result.files} files): import + write {f_wall:.2f} s wall-clock, "

@@ -85,8 +85,14 @@ class FiguresBenchResult:
     #: Importing the figures package (and matplotlib) in a fresh process that has flown the
     #: mission.
     imported: Timing
-    #: Writing the figures there, after the import.
+    #: Writing the figures there, after the import (in two processes where the machine
+    #: allows: :mod:`uavsim.output.figures.parallel`).
     written: Timing
+    #: The reference: writing them in that process alone (``fork=False``), in another fresh
+    #: process of each round.
+    written_alone: Timing
+    #: Per round, ``written_alone`` over ``written`` [-].
+    round_speedups: tuple[float, ...]
     #: Figure files one such process wrote [-].
     files: int
     #: One-minute load average before and after [-].
@@ -99,6 +105,12 @@ class FiguresBenchResult:
             self.run.wall_s - self.no_figures.wall_s,
             self.run.cpu_s - self.no_figures.cpu_s,
         )
+
+    @property
+    def speedup(self) -> float:
+        """The median of :attr:`round_speedups` [-]: how much faster the figures are
+        written than in one process, on the same machine in the same minutes."""
+        return statistics.median(self.round_speedups)
 
     @property
     def figures_s(self) -> tuple[float, float]:
@@ -119,6 +131,9 @@ class FiguresBenchResult:
             "no_figures": self.no_figures.as_dict(),
             "import": self.imported.as_dict(),
             "write_all_figures": self.written.as_dict(),
+            "write_all_figures_one_process": self.written_alone.as_dict(),
+            "round_speedups": list(self.round_speedups),
+            "speedup": self.speedup,
             "difference_s": dict(zip(("wall", "cpu"), self.difference_s, strict=True)),
             "figures_s": dict(zip(("wall", "cpu"), self.figures_s, strict=True)),
             "files": self.files,
@@ -127,10 +142,13 @@ class FiguresBenchResult:
         }
 
 
-def time_figures(scenario: str, duration_s: float | None, out_dir: str | Path) -> dict[str, Any]:
+def time_figures(
+    scenario: str, duration_s: float | None, out_dir: str | Path, *, fork: bool | None = None
+) -> dict[str, Any]:
     """Fly ``scenario`` as ``uavsim run`` does, then import the figures and write them
     into ``out_dir``, timing the two steps (call it in a fresh process: what it times
-    is a cold start).
+    is a cold start); ``fork`` as in
+    :func:`~uavsim.output.figures.write_all_figures` (``False``: in this process alone).
 
     Returns
     -------
@@ -152,7 +170,7 @@ def time_figures(scenario: str, duration_s: float | None, out_dir: str | Path) -
     import uavsim.output.figures  # noqa: F401
 
     marks.append((time.perf_counter(), time.process_time()))
-    write_figures(folder, result)
+    write_figures(folder, result, fork=fork)
     marks.append((time.perf_counter(), time.process_time()))
     (w0, c0), (w1, c1), (w2, c2) = marks
     files = [p for p in Path(out_dir).iterdir() if p.name.startswith("fig")]
@@ -196,16 +214,17 @@ def run_figures_bench(
         raise ValueError(f"duration_s: must be > 0, got {duration_s!r}")
     load_before = machine_load()
     extra = [] if duration_s is None else ["--duration", f"{duration_s!r}"]
-    runs: dict[str, list[Any]] = {"figures": [], "none": [], "inside": []}
+    runs: dict[str, list[Any]] = {"figures": [], "none": [], "inside": [], "alone": []}
     with tempfile.TemporaryDirectory(prefix="uavsim-bench-figures-") as tmp:
         run = [*launcher(), "run", scenario, *extra, "--overwrite", "--quiet", "--out"]
         inside = [sys.executable, "-m", __name__, scenario, repr(duration_s), f"{tmp}/inside"]
-        for _ in range(repeats):  # interleaved: a change of load falls on all three
+        for _ in range(repeats):  # interleaved: a change of load falls on all four
             runs["figures"].append(run_timed([*run, f"{tmp}/figures"]))
             runs["none"].append(run_timed([*run, f"{tmp}/none", "--no-figures"]))
-            out = run_timed(inside, capture=True).stdout
-            runs["inside"].append(json.loads(out.strip().splitlines()[-1]))
-    inner = runs["inside"]
+            for kind, words in (("inside", inside), ("alone", [*inside, "alone"])):
+                out = run_timed(words, capture=True).stdout
+                runs[kind].append(json.loads(out.strip().splitlines()[-1]))
+    inner, alone = runs["inside"], runs["alone"]
     return FiguresBenchResult(
         scenario=scenario,
         duration_s=duration_s,
@@ -214,6 +233,10 @@ def run_figures_bench(
         no_figures=Timing.of([r.wall_s for r in runs["none"]], [r.cpu_s for r in runs["none"]]),
         imported=Timing.of([r["import_s"] for r in inner], [r["import_cpu_s"] for r in inner]),
         written=Timing.of([r["write_s"] for r in inner], [r["write_cpu_s"] for r in inner]),
+        written_alone=Timing.of([r["write_s"] for r in alone], [r["write_cpu_s"] for r in alone]),
+        round_speedups=tuple(
+            a["write_s"] / r["write_s"] for a, r in zip(alone, inner, strict=True)
+        ),
         files=int(inner[-1]["files"]),
         load=(load_before, machine_load()),
     )
@@ -221,4 +244,6 @@ def run_figures_bench(
 
 if __name__ == "__main__":  # the fresh process of run_figures_bench
     name, duration, out_dir = sys.argv[1:4]
-    print(json.dumps(time_figures(name, None if duration == "None" else float(duration), out_dir)))
+    fork = False if sys.argv[4:] == ["alone"] else None
+    duration_s = None if duration == "None" else float(duration)
+    print(json.dumps(time_figures(name, duration_s, out_dir, fork=fork)))

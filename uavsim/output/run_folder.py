@@ -430,8 +430,9 @@ def figure_style(output: Any) -> Any:
     return FigureStyle(dpi=output.dpi, formats=output.formats, columns=output.columns)
 
 
-def write_figures(folder: RunFolder, result: RunRecord) -> None:
-    """The paper's figures at the end of the run, and at every kept snapshot."""
+def write_figures(folder: RunFolder, result: RunRecord, *, fork: bool | None = None) -> None:
+    """The paper's figures at the end of the run, and at every kept snapshot (``fork``:
+    as in :func:`~uavsim.output.figures.write_all_figures`)."""
     from uavsim.output.figures import ProgressSeries, Tracks, write_all_figures
 
     scenario = result.scenario
@@ -480,6 +481,7 @@ def write_figures(folder: RunFolder, result: RunRecord) -> None:
             prefix=prefix,
             style=style,
             progress=progress,
+            fork=fork,
         )
 
 

@@ -4,13 +4,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uavsim.output.figures.fields import FIELD_FIGURES, plot_field
+from uavsim.output.figures.parallel import run_jobs
 from uavsim.output.figures.progress import ProgressSeries, plot_progress
 from uavsim.output.figures.style import DEFAULT_STYLE, FigureStyle
 from uavsim.output.figures.surface import plot_belief_3d
@@ -62,6 +64,7 @@ def write_all_figures(
     surface: bool = True,
     style: FigureStyle = DEFAULT_STYLE,
     progress: ProgressSeries | None = None,
+    fork: bool | None = None,
 ) -> dict[str, tuple[Path, ...]]:
     """Write every figure that the given data allow, in every format of ``style``.
 
@@ -90,6 +93,10 @@ def write_all_figures(
         Size, fonts, dpi and formats.
     progress : ProgressSeries, optional
         Coverage, idleness and detections over time; ``None`` skips ``fig8_progress``.
+    fork : bool, optional
+        Draw half of the figures in a forked child process
+        (:func:`uavsim.output.figures.parallel.run_jobs`): ``None`` (default) where that
+        is safe and two cores are free, ``False`` never.
 
     Returns
     -------
@@ -118,29 +125,30 @@ def write_all_figures(
     def name(key: str) -> Path:
         return out / f"{prefix}{FIGURE_STEMS[key]}"
 
-    written: dict[str, tuple[Path, ...]] = {}
+    jobs: dict[str, Callable[[], tuple[Path, ...]]] = {}
     for field, figure in FIELD_FIGURES.items():
         if field not in fields:
             continue
-        key = _FIELD_FIGURE_KEY.get(field, field)
-        written[key] = plot_field(
-            name(key),
+        observed = _observed_mask(fields, field) if figure.observed_only else None
+        jobs[_FIELD_FIGURE_KEY.get(field, field)] = partial(
+            plot_field,
+            name(_FIELD_FIGURE_KEY.get(field, field)),
             figure,
             fields[field],
             extent_m,
-            observed=_observed_mask(fields, field) if figure.observed_only else None,
+            observed=observed,
             targets_xy=None if figure.observed_only else targets_xy,
             argmin_xy=tracks.argmin_xy if figure.marks_argmin else None,
             time_s=time_s,
             style=style,
         )
         if field == "m_t" and surface:
-            written["mt_3d"] = plot_belief_3d(
-                name("mt_3d"), fields["m_t"], extent_m, time_s=time_s, style=style
+            jobs["mt_3d"] = partial(
+                plot_belief_3d, name("mt_3d"), fields["m_t"], extent_m, time_s=time_s, style=style
             )
-    written["trajectory"] = plot_trajectory(
-        name("trajectory"), tracks, extent_m, time_s=time_s, style=style
+    jobs["trajectory"] = partial(
+        plot_trajectory, name("trajectory"), tracks, extent_m, time_s=time_s, style=style
     )
     if progress is not None:
-        written["progress"] = plot_progress(name("progress"), progress, style=style)
-    return written
+        jobs["progress"] = partial(plot_progress, name("progress"), progress, style=style)
+    return dict(zip(jobs, run_jobs(list(jobs.values()), fork=fork), strict=True))
