@@ -4,8 +4,9 @@ A run's figures are independent of each other and each costs a tenth to a third 
 second of matplotlib (layout, text, rasterising, PNG encoding), all of it holding the
 GIL, so threads do not help. A forked child process does: it inherits the imported
 matplotlib and the data, draws every second figure while the parent draws the others,
-and sends back only the paths it wrote. This halves the drawing time of ``uavsim run``
-on a machine with two free cores.
+and sends back only the paths it wrote. On a machine with two free cores the figures
+of ``uavsim run quick`` take about 0.6 times as long as in one process (``uavsim bench
+figures`` measures both in the same rounds).
 
 Fonts: the child opens its own font files (:func:`_own_fonts`); a font object shared
 across the fork would read through a file offset both processes move.
