@@ -40,7 +40,11 @@ myst_heading_anchors = 3
 
 autosummary_generate = True
 autodoc_default_options = {"members": True, "inherited-members": False}
-autodoc_typehints = "none"  # the numpydoc sections say the types
+# the signatures and the dataclass fields (documented by their #: comments) show their
+# annotations; members stay in the order of the source (a dataclass's fields as declared)
+autodoc_typehints = "signature"
+autodoc_typehints_format = "short"
+autodoc_member_order = "bysource"
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_attributes_as_param_list = False

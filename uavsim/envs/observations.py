@@ -102,7 +102,7 @@ class Peaks:
 
     rows: np.ndarray
     cols: np.ndarray
-    #: Their pignistic probability ``(1 + m_t - m_f) / 2``; an array, shape ``(n,)``.
+    #: Their pignistic probability ``(1 + m_t - m_f) / 2``; an array of float32, shape ``(n,)``.
     belief: np.ndarray
 
 

@@ -264,16 +264,12 @@ class TrainingMission:
 
 @dataclass
 class LaneStep:
-    """What a step of the lanes returns, one row per agent slot.
+    """What a step of the lanes returns, one row per agent slot."""
 
-    Attributes
-    ----------
-    rewards : ndarray of float32, shape (slots,)
-    """
-
-    #: The next observations (a lane whose episode ended: its new episode's first); an array, shape
-    #: ``(slots, size)``.
+    #: The next observations (a lane whose episode ended: its new episode's first); an array
+    #: of float32, shape ``(slots, size)``.
     obs: np.ndarray
+    #: Each slot's reward of this step; an array of float32, shape ``(slots,)``.
     rewards: np.ndarray
     #: The slot's episode ended at this step (always by the time limit); an array of bool, shape
     #: ``(slots,)``.

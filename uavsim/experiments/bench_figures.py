@@ -11,16 +11,20 @@ change in the machine's load falls on all of them alike:
   figures (:mod:`uavsim.output.figures`, and matplotlib with it) and writes them
   through the run folder's :func:`uavsim.output.run_folder.write_figures` (which builds
   the inputs of :func:`~uavsim.output.figures.write_all_figures`, a millisecond, and
-  calls it): the time of each of the two steps, timed inside that process.
+  calls it): the time of each of the two steps, timed inside that process;
+- the same process drawing every figure itself (``fork=False``): the reference that the
+  speed-up of drawing in two processes is measured against, in the same rounds (the
+  two kinds take turns going first).
 
 Each process starts cold, as a run does: nothing of matplotlib is imported or cached in
 memory (its font list is read from its cache file, its mathtext grammar built at the
-first title). Every time is given as wall-clock and as CPU time (user and system, of
-the process): this machine is shared, and on a busy moment the wall-clock times grow
-while the CPU times stay close to what an idle machine gives. The medians are reported
-with every run and the 1-minute load average before and after
-(:func:`~uavsim.experiments.bench_startup.machine_load`). The figures of a ``quick`` run
-are held to :data:`FIGURES_LIMIT_S` (import and drawing together).
+first title). Every time is given as wall-clock and as CPU time (user and system, of the
+process and of the child it forks to draw half of the figures): this machine is shared,
+and on a busy moment the wall-clock times grow while the CPU times stay close to what an
+idle machine gives. The medians are reported with every run and the 1-minute load
+average before and after (:func:`~uavsim.experiments.bench_startup.machine_load`). The
+figures of a ``quick`` run are held to :data:`FIGURES_LIMIT_S` (import and drawing
+together).
 """
 
 from __future__ import annotations
@@ -142,6 +146,16 @@ class FiguresBenchResult:
         }
 
 
+def _cpu_s() -> float:
+    """CPU time of this process and of its ended children (the figures' forked one) [s]."""
+    try:
+        import resource
+    except ImportError:  # no such module off Unix, where nothing is forked either
+        return time.process_time()
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
 def time_figures(
     scenario: str, duration_s: float | None, out_dir: str | Path, *, fork: bool | None = None
 ) -> dict[str, Any]:
@@ -166,12 +180,12 @@ def time_figures(
     with Mission(flown, threads=2, snapshots=True) as mission:
         result = mission.run(progress=False)
     folder = RunFolder(out_dir, overwrite=True)
-    marks = [(time.perf_counter(), time.process_time())]
+    marks = [(time.perf_counter(), _cpu_s())]
     import uavsim.output.figures  # noqa: F401
 
-    marks.append((time.perf_counter(), time.process_time()))
+    marks.append((time.perf_counter(), _cpu_s()))
     write_figures(folder, result, fork=fork)
-    marks.append((time.perf_counter(), time.process_time()))
+    marks.append((time.perf_counter(), _cpu_s()))
     (w0, c0), (w1, c1), (w2, c2) = marks
     files = [p for p in Path(out_dir).iterdir() if p.name.startswith("fig")]
     return {
@@ -218,10 +232,11 @@ def run_figures_bench(
     with tempfile.TemporaryDirectory(prefix="uavsim-bench-figures-") as tmp:
         run = [*launcher(), "run", scenario, *extra, "--overwrite", "--quiet", "--out"]
         inside = [sys.executable, "-m", __name__, scenario, repr(duration_s), f"{tmp}/inside"]
-        for _ in range(repeats):  # interleaved: a change of load falls on all four
+        for k in range(repeats):  # interleaved: a change of load falls on all four
             runs["figures"].append(run_timed([*run, f"{tmp}/figures"]))
             runs["none"].append(run_timed([*run, f"{tmp}/none", "--no-figures"]))
-            for kind, words in (("inside", inside), ("alone", [*inside, "alone"])):
+            pair = [("inside", inside), ("alone", [*inside, "alone"])]
+            for kind, words in pair if k % 2 == 0 else pair[::-1]:  # neither always first
                 out = run_timed(words, capture=True).stdout
                 runs[kind].append(json.loads(out.strip().splitlines()[-1]))
     inner, alone = runs["inside"], runs["alone"]

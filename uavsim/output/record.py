@@ -110,7 +110,7 @@ class FieldSnapshot:
 
     #: Mission time [s].
     t_s: float
-    #: ``m_t``, ``posterior``, ``kl``, ``surprisal``, ``free_energy``, ``observed``; an array,
+    #: ``m_t``, ``posterior``, ``kl``, ``surprisal``, ``free_energy``, ``observed``; each an array,
     #: shape ``(rows, cols)``.
     fields: dict[str, np.ndarray]
     #: Ticks recorded up to then (the tracks are the first ``ticks`` rows).

@@ -52,17 +52,17 @@ class Tracks:
         ``occluders`` or ``footprints`` malformed; the message names the field.
     """
 
-    #: Each agent's recorded positions [m], by name, in scenario order (z is ignored); an array,
-    #: shape ``(n, 2) or (n, 3)``.
+    #: Each agent's recorded positions [m], by name, in scenario order (z is ignored); each an
+    #: array, shape ``(n, 2) or (n, 3)``.
     agents: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
-    #: Each target's true positions [m]; NaN rows after it left the map; an array, shape
+    #: Each target's true positions [m]; NaN rows after it left the map; each an array, shape
     #: ``(n, 2)``.
     targets: Sequence[NDArray[np.float64]] = ()
     #: Waypoints each agent has been given [m] (optional; e.g. one row per tick, repeats are
-    #: dropped before thinning); an array, shape ``(k, 2)``.
+    #: dropped before thinning); each an array, shape ``(k, 2)``.
     waypoints: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
-    #: Current argmin of ``F`` per agent [m] (NaN rows are skipped); an array, shape
-    #: ``(a, 2) or None``.
+    #: Current argmin of ``F`` per agent [m] (NaN rows are skipped); an array, shape ``(a, 2)``, or
+    #: None.
     argmin_xy: NDArray[np.float64] | None = None
     #: Occluders as ``(center_x, center_y, size_x, size_y)`` [m] (e.g. from the scenario's
     #: ``center_xy`` and the first two of ``size_xyz``); sizes > 0.
