@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from uavsim.models.options import check_bounds
+
 #: Joules per watt-hour.
 J_PER_WH = 3600.0
 
@@ -29,8 +31,7 @@ class BatteryParams:
     usable_fraction: float = 0.8
 
     def __post_init__(self) -> None:
-        if not self.capacity_wh > 0.0:
-            raise ValueError(f"capacity_wh: must be > 0, got {self.capacity_wh!r}")
+        check_bounds(self, capacity_wh="> 0")
         if not 0.0 < self.usable_fraction <= 1.0:
             raise ValueError(f"usable_fraction: must be in (0, 1], got {self.usable_fraction!r}")
 

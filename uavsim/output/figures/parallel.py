@@ -242,12 +242,10 @@ def _answer(pid: int, result_fd: int, patience_s: float | None) -> tuple[str, An
     poller.register(result_fd, select.POLLIN | select.POLLHUP)
     try:
         while True:
-            left = None if deadline is None else max(0.0, deadline - time.monotonic())
-            if left == 0.0 or not poller.poll(None if left is None else left * 1e3):
-                if deadline is not None and time.monotonic() >= deadline:
-                    _end(pid)
-                    return "none", None
-                continue
+            wait_ms = None if deadline is None else max(0.0, deadline - time.monotonic()) * 1e3
+            if not poller.poll(wait_ms):  # nothing before the deadline
+                _end(pid)
+                return "none", None
             chunk = os.read(result_fd, 1 << 16)
             if not chunk:
                 break

@@ -129,10 +129,11 @@ def write_all_figures(
     for field, figure in FIELD_FIGURES.items():
         if field not in fields:
             continue
+        key = _FIELD_FIGURE_KEY.get(field, field)
         observed = _observed_mask(fields, field) if figure.observed_only else None
-        jobs[_FIELD_FIGURE_KEY.get(field, field)] = partial(
+        jobs[key] = partial(
             plot_field,
-            name(_FIELD_FIGURE_KEY.get(field, field)),
+            name(key),
             figure,
             fields[field],
             extent_m,
