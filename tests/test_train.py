@@ -89,6 +89,23 @@ def test_resume_continues_to_the_new_step_count(trained: Path) -> None:
     assert main(["train", "--steps", "10", "--out", str(trained), *SHORT]) == 2  # no --resume
 
 
+def test_two_workers_train_the_same_policy_as_one(tmp_path: Path) -> None:
+    # the lanes give the same slots in the same order wherever they are stepped (with
+    # three lanes, fixed shares of two processes would order them 0, 2, 1)
+    policies = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"workers{workers}"
+        code = main(["train", "--steps", "1024", "--out", str(out), "--workers", workers,
+                     "--families", "paper-random", "--seeds", "1001-1002", *SHORT,
+                     "--lanes", "3", "--batch-size", "128"])  # fmt: skip
+        assert code == 0
+        with np.load(out / "policy.npz") as arrays:
+            policies.append({name: arrays[name] for name in arrays.files})
+    assert policies[0].keys() == policies[1].keys()
+    for name in set(policies[0]) - {"meta"}:  # the meta records the command and wall time
+        assert np.array_equal(policies[0][name], policies[1][name]), name
+
+
 def test_reported_seeds_are_refused() -> None:
     with pytest.raises(ConfigError, match="--seeds: 7 is a reported seed"):
         TrainOptions(seeds=(1001, 7))

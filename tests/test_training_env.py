@@ -10,9 +10,11 @@ import pytest
 pytest.importorskip("gymnasium")
 
 from tests.scenarios import trio
-from uavsim.envs.training import Lanes, TrainingConfig, TrainingMission, WorkerLanes
+from uavsim.envs.lane_workers import WorkerLanes
+from uavsim.envs.training import Lanes, TrainingConfig, TrainingMission
 from uavsim.planner.policy_obs import PolicyObservation, staleness, unmonitored_share
 from uavsim.scenario.generate import generate_family
+from uavsim.scenario.spec import Scenario
 
 
 def test_each_look_refreshes_what_the_penalty_loses() -> None:
@@ -73,35 +75,73 @@ def test_an_episode_ends_after_the_scenarios_ticks_and_lanes_start_the_next() ->
 
 
 def _same_ticks(here: Lanes, away: WorkerLanes, ticks: int, seed: int) -> None:
-    """``here`` and ``away`` give the same observations, rewards, ends and returns over
-    ``ticks`` ticks of the same random actions (``away`` closed after)."""
+    """``here`` and ``away`` give the same observations, rewards, ends, last observations
+    and returns over ``ticks`` ticks of the same random actions (``away`` closed after)."""
     try:
-        assert here.n_slots == away.n_slots
+        assert here.n_slots == away.n_slots and here.sizes == away.sizes
         assert np.array_equal(here.reset(), away.reset())
         rng = np.random.default_rng(seed)
+        ended = 0
         for _ in range(ticks):
             actions = rng.integers(8, size=here.n_slots)
             a, b = here.step(actions), away.step(actions)
             assert np.array_equal(a.obs, b.obs) and np.array_equal(a.rewards, b.rewards)
             assert np.array_equal(a.dones, b.dones) and a.final.keys() == b.final.keys()
+            assert all(np.array_equal(a.final[k], b.final[k]) for k in a.final)
             assert a.returns == b.returns
+            ended += len(a.returns)
+        assert ended > 0  # the ticks crossed an episode's end
     finally:
         away.close()
 
 
-def test_lanes_in_two_workers_equal_lanes_here() -> None:
-    spec = [[trio(2.0)], [generate_family("paper-random", 1002)]]
+def _spec() -> list[list[Scenario]]:
+    # three lanes in lane order: a trio flying two maps of other sizes in turn, one
+    # agent, a trio; the slots are the lanes' agents in that order
+    wide = trio(2.0, **{"map.width_m": 160.0, "map.cell_m": 4.0})
+    return [[trio(2.0), wide], [generate_family("paper-random", 1002)], [trio(4.0)]]
+
+
+def test_lanes_in_two_workers_equal_lanes_here_slot_for_slot() -> None:
+    spec = _spec()
     away = WorkerLanes(spec, TrainingConfig(), workers=2)
-    assert away.n_slots == 4
-    _same_ticks(Lanes(spec, TrainingConfig()), away, ticks=15, seed=4)
+    assert away.sizes == [3, 1, 3] and away.n_slots == 7
+    _same_ticks(Lanes(spec, TrainingConfig()), away, ticks=25, seed=4)
 
 
-def test_two_workers_step_this_process_share_first_then_the_workers() -> None:
-    # lanes 0 and 2 are this process's share, lane 1 the worker's: slots in that order
-    a, b, c = trio(2.0), generate_family("paper-random", 1002), trio(4.0)
-    away = WorkerLanes([[a], [b], [c]], TrainingConfig(), workers=2)
-    assert away.sizes == [6, 1]
-    _same_ticks(Lanes([[a], [c], [b]], TrainingConfig()), away, ticks=12, seed=5)
+def test_a_worker_steps_lanes_as_this_process_does() -> None:
+    # this process takes no lane: the two workers step every one of them
+    spec = _spec()
+    away = WorkerLanes(spec, TrainingConfig(), workers=3)
+    away._take = lambda: away._lanes.n_lanes
+    _same_ticks(Lanes(spec, TrainingConfig()), away, ticks=25, seed=5)
+    assert away.lanes_stepped_here == 0
+
+
+def test_a_bad_action_is_refused_before_any_lane_steps() -> None:
+    spec = _spec()
+    here, away = Lanes(spec, TrainingConfig()), WorkerLanes(spec, TrainingConfig(), workers=2)
+    try:
+        here.reset()
+        away.reset()
+        with pytest.raises(ValueError, match=r"action: must be integers in \[0, 8\)"):
+            away.step(np.array([0, 1, 2, 8, 0, 0, 0]))
+        actions = np.arange(7)
+        assert np.array_equal(here.step(actions).obs, away.step(actions).obs)
+    finally:
+        away.close()
+
+
+def test_a_worker_that_ended_is_an_error_naming_it() -> None:
+    away = WorkerLanes(_spec(), TrainingConfig(), workers=2)
+    try:
+        away.reset()
+        away._procs[0].kill()
+        away._procs[0].join()
+        with pytest.raises(RuntimeError, match="a worker process has ended"):
+            away.step(np.zeros(7, dtype=int))
+    finally:
+        away.close()
 
 
 def test_the_training_observation_is_the_planners_builder_on_the_learning_grid() -> None:

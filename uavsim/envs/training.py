@@ -31,9 +31,10 @@ observe; the reward of tick ``n``'s move is ``-unmonitored_share`` after the loo
 tick ``n + 1`` (with the scenario's ``metrics.stale_threshold_s``), a team reward: the
 ``"unmonitored"`` reward of :mod:`uavsim.envs.rewards` on the learning grid.
 
-:class:`Lanes` steps several missions in this process; :class:`WorkerLanes` splits them
-between this process and worker processes (each limited to one BLAS thread), for the
-2-worker training.
+:class:`Lanes` steps several missions in this process, keeping all their state in one
+buffer; :class:`uavsim.envs.lane_workers.WorkerLanes` puts that buffer in shared memory
+and steps the lanes in this process and worker processes at once, for the 2-worker
+training.
 Both return every agent's observation, reward and episode end as arrays with one row per
 agent *slot* (the lanes' agents in order), and start a lane's next episode as soon as
 its mission ends (the observation of the last tick is kept in ``final``).
@@ -41,17 +42,13 @@ its mission ends (the observation of the last tick is kept in ``final``).
 
 from __future__ import annotations
 
-import contextlib
 import math
-import multiprocessing
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from uavsim._threads import limited_threads_for_children
 from uavsim.models.grid import Grid
 from uavsim.models.quadrotor import VEHICLES
 from uavsim.planner._policy_obs_kernels import mark
@@ -70,10 +67,7 @@ __all__ = [
     "Lanes",
     "TrainingConfig",
     "TrainingMission",
-    "WorkerLanes",
     "moves",
-    "start_workers",
-    "stop_workers",
 ]
 
 
@@ -104,6 +98,38 @@ def moves(n_headings: int) -> np.ndarray:
     """The unit moves of the actions, shape (n_headings, 2): the ``efe`` planner's
     headings (east first, counter-clockwise) at the full step."""
     return EfePlanner(n_headings=n_headings, step_fractions=(1.0,)).policies(1.0)
+
+
+class _StateRow:
+    """A mission attribute that is row ``row`` of its state array ``array`` (see
+    :meth:`TrainingMission.bind`): read as a view, assigned in place."""
+
+    def __init__(self, array: str, row: int) -> None:
+        self.array, self.row = array, row
+
+    def __get__(self, mission: Any, owner: Any = None) -> Any:
+        if mission is None:  # read on the class (the API reference)
+            return self
+        return getattr(mission, self.array)[self.row]
+
+    def __set__(self, mission: Any, value: Any) -> None:
+        getattr(mission, self.array)[self.row] = value
+
+
+class _StateCount:
+    """A mission's tick count ``index`` in its state (see :meth:`TrainingMission.bind`),
+    read as an ``int``."""
+
+    def __init__(self, index: int) -> None:
+        self.index = index
+
+    def __get__(self, mission: Any, owner: Any = None) -> Any:
+        if mission is None:
+            return self
+        return int(mission._counts[self.index])
+
+    def __set__(self, mission: Any, value: int) -> None:
+        mission._counts[self.index] = value
 
 
 class TrainingMission:
@@ -143,12 +169,40 @@ class TrainingMission:
         self._lo = np.array([half, half])
         self._hi = np.array([base.width_m - half, base.height_m - half])
         self._starts = np.array([a.start_xy for a in agents], dtype=float)
-        self.last_seen = np.zeros(self.grid.shape, dtype=np.int64)
-        self.positions = self._starts.copy()
-        self.velocities = np.zeros_like(self.positions)
-        self._moved = np.zeros_like(self.positions)
-        self.tick = 0
-        self.map_tick = 0
+        self.bind(bytearray(self.state_nbytes))
+        self.positions = self._starts
+
+    @property
+    def state_nbytes(self) -> int:
+        """Bytes of the mission's state in a buffer (see :meth:`bind`)."""
+        return 8 * (self.grid.rows * self.grid.cols + 3 * 2 * self.n_agents + 2)
+
+    def bind(self, buffer: Any, offset: int = 0) -> None:
+        """Keep the mission's state in ``buffer`` from byte ``offset`` on (a multiple of
+        8; :attr:`state_nbytes` bytes): :attr:`last_seen`, the point masses' positions,
+        velocities and last moves, the tick counts. All that a tick changes and the next
+        one reads is there, so a mission built alike in another process and bound to the
+        same shared memory steps on from where this one left off
+        (:class:`uavsim.envs.lane_workers.WorkerLanes`). The state held before is not
+        copied."""
+        cells = self.grid.rows * self.grid.cols
+        n = self.n_agents
+        #: the tick each cell was last seen (0: not yet), shape (rows, cols)
+        self.last_seen = np.ndarray(self.grid.shape, np.int64, buffer, offset)
+        # rows: positions [m], velocities [m/s], the last tick's moves [m/s]
+        self._kinematics = np.ndarray((3, n, 2), np.float64, buffer, offset + 8 * cells)
+        self._counts = np.ndarray((2,), np.int64, buffer, offset + 8 * (cells + 6 * n))
+
+    #: The point masses' positions [m], shape (n_agents, 2) (a view of the state).
+    positions = _StateRow("_kinematics", 0)
+    #: The point masses' velocities [m/s], shape (n_agents, 2) (a view of the state).
+    velocities = _StateRow("_kinematics", 1)
+    # what the planner knows of a velocity: the change of position over the last tick
+    _moved = _StateRow("_kinematics", 2)
+    #: Ticks flown in this episode.
+    tick = _StateCount(0)
+    #: Looks taken in this episode (the reset's included): the map's tick count.
+    map_tick = _StateCount(1)
 
     @property
     def done(self) -> bool:
@@ -159,9 +213,8 @@ class TrainingMission:
         """A new episode from the scenario's starts; every agent's observation, shape
         (n_agents, size)."""
         self.last_seen[:] = 0
-        self.positions = self._starts.copy()
-        self.velocities[:] = 0.0
-        self._moved = np.zeros_like(self.positions)
+        self.positions = self._starts
+        self._kinematics[1:] = 0.0  # velocities and last moves
         self.tick = 0
         self.map_tick = 0
         self._look()
@@ -191,9 +244,8 @@ class TrainingMission:
         if np.any((index < 0) | (index >= len(self.moves))):
             raise ValueError(f"action: must be integers in [0, {len(self.moves)}), got {actions}")
         waypoints = self._clip(self.positions + self.moves[index] * self.steps[:, None])
-        before = self.positions
+        before = self.positions.copy()  # a view of the state, which _fly rewrites
         self._fly(waypoints)
-        # what the planner knows of a velocity: the change of position over the tick
         self._moved = (self.positions - before) / self.dt_s
         self.tick += 1
         self._look()
@@ -282,7 +334,14 @@ class LaneStep:
 
 
 class Lanes:
-    """Several missions stepped in this process, each in a loop over its scenarios.
+    """Several missions, each lane in a loop over its scenarios, stepped in this process.
+
+    Everything a tick changes is kept in one buffer (:attr:`buffer`): each lane's state
+    (its current mission's, :meth:`TrainingMission.bind`, its turn and running return),
+    the tick's actions and every output of the tick. A process that builds the same
+    lanes on the same buffer (shared memory) can step any of them:
+    :class:`uavsim.envs.lane_workers.WorkerLanes` has this process and its workers take
+    the lanes of a tick in turn (:meth:`step_taken`).
 
     Parameters
     ----------
@@ -290,189 +349,140 @@ class Lanes:
         Per lane, the scenarios it flies in turn (each one episode); a lane's scenarios
         must have one team size.
     config : TrainingConfig
+    memory : callable, optional
+        Given the bytes needed, returns the writable buffer to keep them in (default: a
+        new ``bytearray``).
     """
 
-    def __init__(self, lanes: Sequence[Sequence[Scenario]], config: TrainingConfig) -> None:
+    def __init__(
+        self,
+        lanes: Sequence[Sequence[Scenario]],
+        config: TrainingConfig,
+        memory: Callable[[int], Any] = bytearray,
+    ) -> None:
         self.config = config
         self._missions = [[TrainingMission(s, config) for s in lane] for lane in lanes]
         for lane in self._missions:
             if len({m.n_agents for m in lane}) != 1:
                 raise ValueError("lanes: the scenarios of a lane must have one team size")
-        self._turn = [0] * len(lanes)
-        self._returns = [0.0] * len(lanes)
+        #: Agents of each lane, in lane order (the slots are the lanes' agents in order).
         self.sizes = [lane[0].n_agents for lane in self._missions]
+        self.n_lanes = len(self._missions)
         self.n_slots = int(sum(self.sizes))
         self.obs_size = self._missions[0][0].builder.size
+        self._first = np.concatenate([[0], np.cumsum(self.sizes)]).astype(int).tolist()
+        # the buffer's layout: each lane's mission state (one block serves the lane's
+        # missions in turn: a mission starts from its reset), then arrays of all lanes
+        states = [max(m.state_nbytes for m in lane) for lane in self._missions]
+        arrays: list[tuple[str, tuple[int, ...], Any]] = [
+            ("turn", (self.n_lanes,), np.int64),  # episodes each lane has ended
+            ("running", (self.n_lanes,), np.float64),  # sum of the episode's penalties
+            ("taken", (1,), np.int64),  # lanes of this tick taken (step_taken)
+            ("actions", (self.n_slots,), np.int64),
+            ("obs", (self.n_slots, self.obs_size), np.float32),
+            ("rewards", (self.n_slots,), np.float32),
+            ("ended", (self.n_lanes,), np.bool_),
+            ("final", (self.n_slots, self.obs_size), np.float32),
+            ("returns", (self.n_lanes,), np.float64),  # of the episodes ended this tick
+        ]
+        sizes = states + [math.prod(shape) * np.dtype(kind).itemsize for _, shape, kind in arrays]
+        offsets = np.cumsum([0] + [-(-n // 8) * 8 for n in sizes]).tolist()  # 8-byte aligned
+        self.nbytes = int(offsets[-1])
+        #: The buffer that holds the lanes' state and the tick's outputs.
+        self.buffer = memory(self.nbytes)
+        if memoryview(self.buffer).nbytes != self.nbytes:
+            raise ValueError(f"lanes: memory must give {self.nbytes} bytes")
+        for lane, offset in zip(self._missions, offsets, strict=False):
+            for mission in lane:
+                mission.bind(self.buffer, int(offset))
+        views = {
+            name: np.ndarray(shape, kind, self.buffer, int(offset))
+            for (name, shape, kind), offset in zip(arrays, offsets[len(states) :], strict=False)
+        }
+        self._turn, self._running, self._taken = views["turn"], views["running"], views["taken"]
+        self._actions, self._obs, self._rewards = views["actions"], views["obs"], views["rewards"]
+        self._ended, self._final, self._returns = views["ended"], views["final"], views["returns"]
+
+    def warm_up(self) -> None:
+        """One tick of a throwaway copy of the first lane's mission, so that the compiled
+        kernels (one set for every mission) are loaded before a tick is timed or shared
+        out: a process loads them from numba's cache at their first call, in tenths of
+        a second. The lanes' state is not touched."""
+        mission = TrainingMission(self._missions[0][0].scenario, self.config)
+        mission.reset()
+        mission.step(np.zeros(mission.n_agents, dtype=np.intp))
 
     def _current(self, lane: int) -> TrainingMission:
         missions = self._missions[lane]
-        return missions[self._turn[lane] % len(missions)]
+        return missions[int(self._turn[lane]) % len(missions)]
 
     def reset(self) -> np.ndarray:
         """Every lane's first episode; observations (slots, size)."""
-        self._turn = [0] * len(self._missions)
-        self._returns = [0.0] * len(self._missions)
-        return np.concatenate([self._current(n).reset() for n in range(len(self._missions))])
+        self._turn[:] = 0
+        self._running[:] = 0.0
+        for n in range(self.n_lanes):
+            self._obs[self._first[n] : self._first[n + 1]] = self._current(n).reset()
+        return self._obs.copy()
 
     def step(self, actions: np.ndarray) -> LaneStep:
         """One tick of every lane with one action per slot."""
+        self.start_tick(actions)
+        for n in range(self.n_lanes):
+            self.step_lane(n)
+        return self.outcome()
+
+    def start_tick(self, actions: np.ndarray) -> None:
+        """Take a tick's actions, one per slot (checked here: a worker given a bad one
+        would have to report it)."""
         actions = np.asarray(actions).reshape(self.n_slots)
-        obs, rewards, dones = [], [], []
-        final: dict[int, np.ndarray] = {}
-        returns: list[float] = []
-        slot = 0
-        for n, size in enumerate(self.sizes):
-            mission = self._current(n)
-            o, r = mission.step(actions[slot : slot + size])
-            self._returns[n] -= mission.penalty
-            done = mission.done
-            if done:
-                for k in range(size):
-                    final[slot + k] = o[k]
-                returns.append(self._returns[n] / mission.n_ticks)
-                self._returns[n] = 0.0
-                self._turn[n] += 1
-                o = self._current(n).reset()
-            obs.append(o)
-            rewards.append(r.astype(np.float32))
-            dones.append(np.full(size, done))
-            slot += size
-        return LaneStep(np.concatenate(obs), np.concatenate(rewards), np.concatenate(dones),
-                        final, returns)  # fmt: skip
+        bad = (actions < 0) | (actions >= self.config.n_headings)
+        if np.any(bad):
+            raise ValueError(
+                f"action: must be integers in [0, {self.config.n_headings}), got {actions[bad]}"
+            )
+        self._actions[:] = actions
+        self._taken[0] = 0
+
+    def step_lane(self, n: int) -> None:
+        """Lane ``n``'s tick with the actions of :meth:`start_tick`, its outputs written
+        to the buffer (a lane whose episode ends starts its next one)."""
+        first, last = self._first[n], self._first[n + 1]
+        mission = self._current(n)
+        obs, rewards = mission.step(self._actions[first:last])
+        self._running[n] -= mission.penalty
+        self._rewards[first:last] = rewards
+        self._ended[n] = mission.done
+        if mission.done:
+            self._final[first:last] = obs
+            self._returns[n] = self._running[n] / mission.n_ticks
+            self._running[n] = 0.0
+            self._turn[n] += 1
+            obs = self._current(n).reset()
+        self._obs[first:last] = obs
+
+    def step_taken(self, take: Callable[[], int]) -> int:
+        """Step the lanes that ``take`` gives (each call a lane not yet taken this tick;
+        ``n_lanes`` when none is left) until none is left; the count stepped here."""
+        count = 0
+        while (n := take()) < self.n_lanes:
+            self.step_lane(n)
+            count += 1
+        return count
+
+    def take(self) -> int:
+        """The next lane of this tick not yet taken, for one process (see
+        :class:`uavsim.envs.lane_workers.WorkerLanes` for several)."""
+        n = int(self._taken[0])
+        self._taken[0] = n + 1
+        return min(n, self.n_lanes)
+
+    def outcome(self) -> LaneStep:
+        """The tick's outputs, copied out of the buffer."""
+        ended = np.repeat(self._ended, self.sizes)
+        final = {slot: self._final[slot].copy() for slot in np.flatnonzero(ended).tolist()}
+        returns = self._returns[self._ended].tolist()
+        return LaneStep(self._obs.copy(), self._rewards.copy(), ended, final, returns)
 
     def close(self) -> None:
-        """Nothing to release (the interface of :class:`WorkerLanes`)."""
-
-
-#: How long a process polls a pipe before it blocks on it [s]: a worker for the next
-#: tick's actions, the calling process for a worker's reply. Both come within a
-#: millisecond or two, and a process that sleeps in between wakes slowly on a virtual
-#: machine: polling, two workers ran 8 500-11 300 lane-ticks per second against
-#: 7 900-9 300 blocking at once (6 pairs of runs in a row, measured when the calling
-#: process only waited); a process left waiting longer (the PPO update) blocks and
-#: takes no CPU.
-POLL_BEFORE_BLOCK_S = 0.002
-
-
-def _receive(pipe: Any) -> Any:
-    """The next message on ``pipe``: polled for :data:`POLL_BEFORE_BLOCK_S`, then waited
-    for."""
-    deadline = time.perf_counter() + POLL_BEFORE_BLOCK_S
-    while not pipe.poll(0.0) and time.perf_counter() < deadline:
-        pass
-    return pipe.recv()
-
-
-def _worker(pipe: Any, lanes: Sequence[Sequence[Scenario]], config: TrainingConfig) -> None:
-    """A worker process: its own lanes, stepped on the parent's word."""
-    own = Lanes(lanes, config)
-    pipe.send((own.n_slots, own.obs_size))
-    while True:
-        command, payload = _receive(pipe)
-        if command == "step":
-            pipe.send(own.step(payload))
-        elif command == "reset":
-            pipe.send(own.reset())
-        else:
-            pipe.close()
-            return
-
-
-class WorkerLanes:
-    """The lanes split between this process and ``workers - 1`` worker processes
-    (``spawn``), stepped together.
-
-    This process steps the first share itself while the workers step theirs, rather
-    than idling until they answer: two busy processes on two cores instead of three,
-    and one pipe fewer (with ``workers = 1`` every lane is stepped here, as
-    :class:`Lanes` does).
-
-    Parameters
-    ----------
-    lanes : sequence of sequence of Scenario
-        As :class:`Lanes`; lane ``n`` goes to share ``n mod workers`` (share 0 is this
-        process's).
-    config : TrainingConfig
-    workers : int
-        Processes stepping lanes, this one included, ``>= 1``.
-    """
-
-    def __init__(
-        self, lanes: Sequence[Sequence[Scenario]], config: TrainingConfig, workers: int
-    ) -> None:
-        if workers < 1:
-            raise ValueError(f"workers: must be >= 1, got {workers}")
-        groups = [list(lanes[w::workers]) for w in range(workers)]
-        groups = [g for g in groups if g]
-        self._pipes, self._procs = start_workers(_worker, [(g, config) for g in groups[1:]])
-        self._own = Lanes(groups[0], config)  # built while the workers build theirs
-        shapes = [(self._own.n_slots, self._own.obs_size)] + [p.recv() for p in self._pipes]
-        self._slots = [n for n, _ in shapes]
-        self.n_slots = int(sum(self._slots))
-        self.obs_size = shapes[0][1]
-        # slot order: share by share (this process's first; each share's lanes in order)
-        self.sizes = self._slots
-
-    def reset(self) -> np.ndarray:
-        """Every share's lanes reset; observations (slots, size)."""
-        for pipe in self._pipes:
-            pipe.send(("reset", None))
-        own = self._own.reset()
-        return np.concatenate([own] + [pipe.recv() for pipe in self._pipes])
-
-    def step(self, actions: np.ndarray) -> LaneStep:
-        """One tick of every lane (this process's share while the workers step theirs)."""
-        actions = np.asarray(actions).reshape(self.n_slots)
-        start = self._slots[0]
-        for pipe, n in zip(self._pipes, self._slots[1:], strict=True):
-            pipe.send(("step", actions[start : start + n]))
-            start += n
-        parts = [self._own.step(actions[: self._slots[0]])]
-        parts += [_receive(pipe) for pipe in self._pipes]
-        final: dict[int, np.ndarray] = {}
-        offset = 0
-        for part, n in zip(parts, self._slots, strict=True):
-            final.update({offset + k: v for k, v in part.final.items()})
-            offset += n
-        return LaneStep(
-            np.concatenate([p.obs for p in parts]),
-            np.concatenate([p.rewards for p in parts]),
-            np.concatenate([p.dones for p in parts]),
-            final,
-            [r for p in parts for r in p.returns],
-        )
-
-    def close(self) -> None:
-        """Stop the workers; idempotent."""
-        stop_workers(self._pipes, self._procs)
-        self._pipes, self._procs = [], []
-
-
-def start_workers(
-    target: Callable[..., None], args: Sequence[tuple[Any, ...]]
-) -> tuple[list[Any], list[Any]]:
-    """One daemon process (``spawn``, one BLAS thread) per entry of ``args``, each
-    running ``target(pipe, *entry)``; their pipes' ends here and the processes."""
-    context = multiprocessing.get_context("spawn")
-    pipes, procs = [], []
-    with limited_threads_for_children():
-        for entry in args:
-            parent, child = context.Pipe()
-            proc = context.Process(target=target, args=(child, *entry), daemon=True)
-            proc.start()
-            child.close()
-            pipes.append(parent)
-            procs.append(proc)
-    return pipes, procs
-
-
-def stop_workers(pipes: Sequence[Any], procs: Sequence[Any]) -> None:
-    """Ask each worker to stop (the message ``("close", None)`` on its pipe), wait up to
-    5 s for each, and end those still running."""
-    for pipe in pipes:
-        with contextlib.suppress(BrokenPipeError, OSError):  # a worker already gone
-            pipe.send(("close", None))
-    for proc in procs:
-        proc.join(timeout=5)
-        if proc.is_alive():
-            proc.terminate()
+        """Nothing to release (the interface of
+        :class:`uavsim.envs.lane_workers.WorkerLanes`)."""

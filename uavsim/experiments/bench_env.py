@@ -19,14 +19,14 @@ seeded random discrete actions; the full-stack ones with the ``"efe"`` reward an
     The same on ``patrol-wide`` seed 1001 (a team of three; a step is one tick of all).
 ``train-kinematic-1worker``, ``train-kinematic-2workers``
     64 lanes of ``train-kinematic`` stepped as ``uavsim train --workers 1`` and
-    ``--workers 2`` step them (:class:`uavsim.envs.training.WorkerLanes`): all in the
-    benchmark's process, and half there, half in a worker process; a step is one tick
-    of one lane, so the second over the first is the speed-up of a second worker (64
-    lanes, so that a message to the worker carries milliseconds of work: with eight,
-    the pipe's round trip costs as much as the ticks).
+    ``--workers 2`` step them (:class:`uavsim.envs.lane_workers.WorkerLanes`): all in
+    the benchmark's process, and by the benchmark's process and a worker process at
+    once, each taking the tick's lanes in turn; a step is one tick of one lane, so the
+    second over the first is the speed-up of a second worker (64 lanes, so that a tick
+    holds milliseconds of work against the pipe's round trip).
 ``train-kinematic-1independent``, ``train-kinematic-2independent``
-    The reference of that speed-up, timed in the same run: 32 lanes (one share of
-    the two) stepped in one process alone, and in each of two processes at once, with
+    The reference of that speed-up, timed in the same run: 32 lanes (half of the 64)
+    stepped in one process alone, and in each of two processes at once, with
     no worker protocol (:mod:`uavsim.experiments.lanes_reference`); the second over the
     first is what this machine gives a second process at the time, the ceiling of the
     workers' speed-up. Both speed-ups are reported (:data:`SPEEDUPS`, :func:`speedups`).
@@ -152,7 +152,8 @@ class TrainingCase:
     ``step`` flies one tick of every lane (``lanes`` steps)."""
 
     def __init__(self, case: str) -> None:
-        from uavsim.envs.training import Lanes, TrainingConfig, WorkerLanes
+        from uavsim.envs.lane_workers import WorkerLanes
+        from uavsim.envs.training import Lanes, TrainingConfig
         from uavsim.scenario.generate import generate_family
 
         family, seed = CASES[case][1].split("@")
@@ -161,6 +162,8 @@ class TrainingCase:
         config = TrainingConfig()
         spec = [[scenario]] * n_lanes
         lanes = WorkerLanes(spec, config, workers) if workers else Lanes(spec, config)
+        if isinstance(lanes, Lanes):
+            lanes.warm_up()  # a run times no kernel loading (WorkerLanes warm up themselves)
         self.lanes: Any = lanes
         self.n_lanes = n_lanes
         self.max_episode_steps = scenario.timing.n_ticks

@@ -6,7 +6,7 @@ from 2 (in this project's machine, two plain Python loops started together ran
 1.1-2.0 times as fast as one alone, from one minute to the next). So ``uavsim bench
 env`` times, in the same run, the work of ``train-kinematic-2workers`` without any
 worker protocol: :class:`IndependentLanes` starts ``processes`` processes, each with its
-own :class:`uavsim.envs.training.Lanes` (one share of the two workers' lanes), lets
+own :class:`uavsim.envs.training.Lanes` (half of the two workers' lanes), lets
 them all start timing at the same moment (each says when it is ready, then all are told
 to go) and counts all their steps over the time of the slowest. The ratio
 ``train-kinematic-2independent`` over ``train-kinematic-1independent`` is the ceiling
@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from uavsim.envs.training import Lanes, TrainingConfig, start_workers, stop_workers
+from uavsim.envs.lane_workers import start_workers, stop_workers
+from uavsim.envs.training import Lanes, TrainingConfig
 from uavsim.scenario.generate import generate_family
 
 __all__ = ["IndependentLanes"]
@@ -34,6 +35,7 @@ def _independent(pipe: Any, family: str, seed: int, n_lanes: int) -> None:
     config = TrainingConfig()
     scenario = generate_family(family, seed)
     lanes = Lanes([[scenario]] * n_lanes, config)
+    lanes.warm_up()  # as the training workers do
     pipe.send(int(scenario.timing.n_ticks))
     while True:
         command, payload = pipe.recv()

@@ -324,7 +324,8 @@ def train(
         raise ConfigError(
             f"uavsim train needs the 'train' extra (pip install 'uavsim[train]'): {exc}"
         ) from None
-    from uavsim.envs.training import Lanes, TrainingConfig, WorkerLanes
+    from uavsim.envs.lane_workers import WorkerLanes
+    from uavsim.envs.training import Lanes, TrainingConfig
 
     folder = Path(out)
     checkpoints = folder / "checkpoints"

@@ -1,0 +1,219 @@
+"""Training lanes stepped by several processes at once, on one shared memory.
+
+:class:`uavsim.envs.training.Lanes` keeps every lane's state and every output of a tick in
+one buffer. :class:`WorkerLanes` puts that buffer in shared memory (a
+``multiprocessing`` ``RawArray``) and starts ``workers - 1`` worker processes that build
+the same lanes on it. A tick: this process writes the actions there and tells the
+workers to go; then it and every worker take the tick's lanes one at a time (a counter in
+the buffer, under one lock) and step each lane they take, until none is left; each worker
+says when it has none left. So a process that the machine slows for a moment steps fewer
+lanes of that tick instead of holding up the others, and no lane's state or observation
+crosses a pipe (the messages are a few bytes).
+
+Why not give each process a fixed share of the lanes: a tick then lasts as long as the
+slower share. On this project's machine (a shared 2-core virtual machine) a tick of the
+same 32 lanes alone took 3 ms in one moment and 6 ms in the next, from one tick to the
+next and independently in two processes, and fixed shares of 32 lanes in two processes
+stepped 1.35x as fast as one process, where the lanes taken in turn stepped 1.60x, in the
+same six rounds (prototypes; the measurements of this module are in the docs' learning
+page).
+
+A lane's tick depends only on its state and its actions, and every process steps it with
+the same code, so which process steps a lane changes nothing: the outputs are those of
+:class:`~uavsim.envs.training.Lanes` in one process, bit for bit, in the same slot order
+(the lanes' agents in lane order).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import multiprocessing
+import signal
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from uavsim._threads import limited_threads_for_children
+from uavsim.envs.training import Lanes, LaneStep, TrainingConfig
+from uavsim.scenario.spec import Scenario
+
+__all__ = ["POLL_BEFORE_BLOCK_S", "WorkerLanes", "start_workers", "stop_workers"]
+
+#: How long a process polls a pipe before it blocks on it [s]: a worker for the word to
+#: step, the calling process for the workers' word that they are done. Both come within
+#: a millisecond or two, and a process that sleeps in between wakes slowly on a virtual
+#: machine: polling, two workers ran 8 500-11 300 lane-ticks per second against
+#: 7 900-9 300 blocking at once (6 pairs of runs in a row, measured with an earlier
+#: scheme); a process left waiting longer (the PPO update) blocks and takes no CPU.
+POLL_BEFORE_BLOCK_S = 0.002
+
+
+def _receive(pipe: Any) -> Any:
+    """The next message on ``pipe``: polled for :data:`POLL_BEFORE_BLOCK_S`, then waited
+    for."""
+    deadline = time.perf_counter() + POLL_BEFORE_BLOCK_S
+    while not pipe.poll(0.0) and time.perf_counter() < deadline:
+        pass
+    return pipe.recv()
+
+
+def _taker(lanes: Lanes, lock: Any) -> Callable[[], int]:
+    """:meth:`Lanes.take` under ``lock`` (shared by every process of the lanes)."""
+
+    def take() -> int:
+        with lock:
+            return lanes.take()
+
+    return take
+
+
+def _worker(
+    pipe: Any, spec: Sequence[Sequence[Scenario]], config: TrainingConfig, shared: Any, lock: Any
+) -> None:
+    """A worker process: the lanes built on the shared buffer, stepped on the word."""
+
+    def memory(nbytes: int) -> Any:
+        if nbytes != len(shared):
+            raise ValueError(f"lanes: {nbytes} bytes here, {len(shared)} shared")
+        return shared
+
+    lanes = Lanes(spec, config, memory=memory)
+    lanes.warm_up()
+    take = _taker(lanes, lock)
+    pipe.send("ready")
+    while True:
+        if _receive(pipe) != "step":
+            pipe.close()
+            return
+        try:
+            pipe.send(("done", lanes.step_taken(take)))
+        except Exception as exc:  # reported to the calling process, which raises it
+            pipe.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+class WorkerLanes:
+    """The lanes stepped by this process and ``workers - 1`` worker processes
+    (``spawn``, one BLAS thread each) on shared memory, the lanes of each tick taken in
+    turn (see the module docstring).
+
+    Parameters
+    ----------
+    lanes : sequence of sequence of Scenario
+        As :class:`~uavsim.envs.training.Lanes`.
+    config : TrainingConfig
+    workers : int
+        Processes stepping lanes, this one included, ``>= 1`` (with 1 every lane is
+        stepped here, as :class:`~uavsim.envs.training.Lanes` does).
+
+    Attributes
+    ----------
+    n_slots, obs_size, sizes
+        As :class:`~uavsim.envs.training.Lanes`.
+    lanes_stepped_here : int
+        Lane-ticks this process has stepped itself (the rest were the workers').
+    """
+
+    def __init__(
+        self, lanes: Sequence[Sequence[Scenario]], config: TrainingConfig, workers: int
+    ) -> None:
+        if workers < 1:
+            raise ValueError(f"workers: must be >= 1, got {workers}")
+        context = multiprocessing.get_context("spawn")
+        self._shared: Any = None
+
+        def memory(nbytes: int) -> Any:
+            if workers == 1:
+                self._shared = bytearray(nbytes)
+            else:
+                self._shared = context.RawArray(ctypes.c_uint8, nbytes)
+            return self._shared
+
+        self._lanes = Lanes(lanes, config, memory=memory)
+        lock = context.Lock()
+        self._take = _taker(self._lanes, lock)  # holds the only reference to the lock here
+        count = min(workers, self._lanes.n_lanes) - 1  # no worker without a lane to take
+        self._pipes, self._procs = start_workers(
+            _worker, [(lanes, config, self._shared, lock)] * count
+        )
+        self._lanes.warm_up()  # while the workers build theirs
+        try:
+            for pipe in self._pipes:
+                pipe.recv()  # "ready": built on the shared buffer, warmed up
+        except (EOFError, OSError):
+            self.close()
+            raise RuntimeError("lanes: a worker process ended while building its lanes") from None
+        self.n_slots = self._lanes.n_slots
+        self.obs_size = self._lanes.obs_size
+        self.sizes = self._lanes.sizes
+        self.lanes_stepped_here = 0
+
+    def reset(self) -> np.ndarray:
+        """Every lane's first episode (stepped here); observations (slots, size)."""
+        return self._lanes.reset()
+
+    def step(self, actions: np.ndarray) -> LaneStep:
+        """One tick of every lane, stepped by whichever process takes it."""
+        self._lanes.start_tick(actions)
+        try:
+            for pipe in self._pipes:
+                pipe.send("step")
+            self.lanes_stepped_here += self._lanes.step_taken(self._take)
+            replies = [_receive(pipe) for pipe in self._pipes]
+        except (EOFError, OSError):  # BrokenPipeError among them
+            raise RuntimeError("lanes: a worker process has ended") from None
+        for kind, value in replies:
+            if kind == "error":
+                raise RuntimeError(f"lanes: a worker failed: {value}")
+        return self._lanes.outcome()
+
+    def close(self) -> None:
+        """Stop the workers and free the lock; idempotent."""
+        stop_workers(self._pipes, self._procs)
+        self._pipes, self._procs = [], []
+        # the lock's named semaphore is unlinked when the lock is collected: now, rather
+        # than at an exit that may skip it (the command ends a Ctrl-C with os._exit, and
+        # multiprocessing's resource tracker then warns of a leaked semaphore)
+        self._take = self._lanes.take
+
+
+def _ignoring_interrupts(target: Callable[..., None], *args: Any) -> None:
+    """``target(*args)`` with Ctrl-C ignored: the terminal sends it to the whole process
+    group, and the calling process answers it (it stops its workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    target(*args)
+
+
+def start_workers(
+    target: Callable[..., None], args: Sequence[tuple[Any, ...]]
+) -> tuple[list[Any], list[Any]]:
+    """One daemon process (``spawn``, one BLAS thread, Ctrl-C ignored) per entry of
+    ``args``, each running ``target(pipe, *entry)``; their pipes' ends here and the
+    processes."""
+    context = multiprocessing.get_context("spawn")
+    pipes, procs = [], []
+    with limited_threads_for_children():
+        for entry in args:
+            parent, child = context.Pipe()
+            proc = context.Process(
+                target=_ignoring_interrupts, args=(target, child, *entry), daemon=True
+            )
+            proc.start()
+            child.close()
+            pipes.append(parent)
+            procs.append(proc)
+    return pipes, procs
+
+
+def stop_workers(pipes: Sequence[Any], procs: Sequence[Any]) -> None:
+    """Ask each worker to stop (the message ``("close", None)`` on its pipe), wait up to
+    5 s for each, and end those still running."""
+    for pipe in pipes:
+        with contextlib.suppress(BrokenPipeError, OSError):  # a worker already gone
+            pipe.send(("close", None))
+    for proc in procs:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.terminate()
