@@ -173,6 +173,9 @@ def load_policy(policy: str | Path) -> LoadedPolicy:
         or layers that do not chain or do not fit the observation and the moves.
     """
     path = policy_path(policy) if isinstance(policy, str) else Path(policy)
+    if path.is_file() and not zipfile.is_zipfile(path):
+        # np.load reads any other file as .npy or pickle and says so, misleadingly
+        raise ValueError(f"{path}: not a policy file (.npz): not a zip archive")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}

@@ -62,11 +62,14 @@ def test_bad_policy_files_are_one_line_naming_the_file(tmp_path: Path) -> None:
     size = PolicyObservation.size_for(PolicyObsParams())
     corrupt = tmp_path / "corrupt.npz"
     corrupt.write_bytes(b"PK\x03\x04 not really a zip file")
+    text_file = tmp_path / "text.npz"
+    text_file.write_text('{"w0": [1, 2]}\n')  # np.load alone would speak of pickles
     plain = tmp_path / "plain.npz"
     np.savez(plain, w0=np.zeros((2, 2)))
     cases = {
         tmp_path / "missing.npz": "no such policy file",
         corrupt: "not a policy file",
+        text_file: "not a policy file (.npz): not a zip archive",
         plain: "not a uavsim policy: missing 'meta'",
         _write(tmp_path, "narrow.npz", size - 1): "layer 0 has weights",
         _write(tmp_path, "actions.npz", size, actions=5): "5 action logits for 8 headings",

@@ -414,7 +414,12 @@ def train(
                     _save(self.model, checkpoints, steps)
                     self.next_checkpoint = (steps // every + 1) * every
                 if log is not None and bar is None:
-                    log(f"{steps} steps, reward per tick {per_tick:.4f}")
+                    ended = (
+                        f"reward per tick {per_tick:.4f} over {len(ticks)} episodes"
+                        if ticks
+                        else "no episode ended in this rollout"
+                    )
+                    log(f"{steps} steps, {ended}")
 
         if remaining > 0:
             model.learn(total_timesteps=remaining, callback=Record(), reset_num_timesteps=False)
