@@ -4,13 +4,15 @@ equal to lanes here, and the observation the learned planner builds."""
 
 from __future__ import annotations
 
+import multiprocessing
+
 import numpy as np
 import pytest
 
 pytest.importorskip("gymnasium")
 
 from tests.scenarios import trio
-from uavsim.envs.lane_workers import WorkerLanes
+from uavsim.envs.lane_workers import WorkerLanes, _taker
 from uavsim.envs.training import Lanes, TrainingConfig, TrainingMission
 from uavsim.planner.policy_obs import PolicyObservation, staleness, unmonitored_share
 from uavsim.scenario.generate import generate_family
@@ -118,21 +120,59 @@ def test_a_worker_steps_lanes_as_this_process_does() -> None:
     assert away.lanes_stepped_here == 0
 
 
-def test_a_bad_action_is_refused_before_any_lane_steps() -> None:
+@pytest.mark.parametrize("bad", [8, -1, np.nan, 2.5])
+def test_a_bad_action_is_refused_before_any_lane_steps(bad: float) -> None:
     spec = _spec()
     here, away = Lanes(spec, TrainingConfig()), WorkerLanes(spec, TrainingConfig(), workers=2)
     try:
         here.reset()
         away.reset()
         with pytest.raises(ValueError, match=r"action: must be integers in \[0, 8\)"):
-            away.step(np.array([0, 1, 2, 8, 0, 0, 0]))
-        actions = np.arange(7)
+            away.step(np.array([0, 1, 2, bad, 0, 0, 0]))
+        actions = np.arange(7.0)  # integral floats are actions
         assert np.array_equal(here.step(actions).obs, away.step(actions).obs)
     finally:
         away.close()
 
 
-def test_a_worker_that_ended_is_an_error_naming_it() -> None:
+def test_lanes_stepped_before_a_reset_fly_from_the_starts() -> None:
+    mission = TrainingMission(trio(2.0), TrainingConfig())
+    lanes = Lanes([[trio(2.0)]], TrainingConfig())
+    actions = np.array([0, 3, 5])
+    assert np.array_equal(lanes.step(actions).obs, mission.step(actions)[0])
+
+
+def test_a_tick_broken_in_this_process_keeps_the_workers_in_step() -> None:
+    # Ctrl-C in this process at its second take of a tick (a lane taken, or none left):
+    # the worker's answer is still read, the next step is refused until a reset, and
+    # then the lanes equal lanes here
+    spec = _spec()
+    away = WorkerLanes(spec, TrainingConfig(), workers=2)
+    take = away._take
+    calls = []
+
+    def interrupted() -> int:
+        calls.append(take())
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return calls[-1]
+
+    try:
+        away.reset()
+        away._take = interrupted
+        with pytest.raises(KeyboardInterrupt):
+            away.step(np.zeros(7, dtype=int))
+        away._take = take
+        with pytest.raises(RuntimeError, match="an earlier tick failed"):
+            away.step(np.zeros(7, dtype=int))
+        _same_ticks(Lanes(spec, TrainingConfig()), away, ticks=25, seed=6)
+    finally:
+        away.close()
+    with pytest.raises(RuntimeError, match="lanes: closed"):
+        away.step(np.zeros(7, dtype=int))
+
+
+def test_a_worker_that_ended_is_an_error() -> None:
     away = WorkerLanes(_spec(), TrainingConfig(), workers=2)
     try:
         away.reset()
@@ -142,6 +182,14 @@ def test_a_worker_that_ended_is_an_error_naming_it() -> None:
             away.step(np.zeros(7, dtype=int))
     finally:
         away.close()
+
+
+def test_a_lock_left_taken_by_a_process_that_ended_is_an_error() -> None:
+    lock = multiprocessing.get_context("spawn").Lock()
+    lock.acquire()  # as by a process that died holding it
+    take = _taker(Lanes(_spec(), TrainingConfig()), lock, others_alive=lambda: False)
+    with pytest.raises(RuntimeError, match="ended holding their lock"):
+        take()
 
 
 def test_the_training_observation_is_the_planners_builder_on_the_learning_grid() -> None:

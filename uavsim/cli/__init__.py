@@ -36,8 +36,12 @@ def _interrupted_while_starting(signum: int, frame: object) -> None:
     # processes of a local sweep start as the command does and keep this handler; a
     # terminal's Ctrl-C reaches them too, and they end silently (their unfinished runs
     # have no metrics.json: the sweep flies them again when resumed).
+    # A spawned child runs this module while it starts (multiprocessing imports the
+    # command's main module), before parent_process() knows its parent: the flag on its
+    # command line says what it is.
     multiprocessing = sys.modules.get("multiprocessing")
-    if multiprocessing is None or multiprocessing.parent_process() is None:
+    child = "--multiprocessing-fork" in getattr(sys, "orig_argv", ())
+    if not child and (multiprocessing is None or multiprocessing.parent_process() is None):
         os.write(2, b"uavsim: interrupted\n")
     os._exit(130)
 

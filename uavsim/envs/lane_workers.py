@@ -11,12 +11,9 @@ lanes of that tick instead of holding up the others, and no lane's state or obse
 crosses a pipe (the messages are a few bytes).
 
 Why not give each process a fixed share of the lanes: a tick then lasts as long as the
-slower share. On this project's machine (a shared 2-core virtual machine) a tick of the
-same 32 lanes alone took 3 ms in one moment and 6 ms in the next, from one tick to the
-next and independently in two processes, and fixed shares of 32 lanes in two processes
-stepped 1.35x as fast as one process, where the lanes taken in turn stepped 1.60x, in the
-same six rounds (prototypes; the measurements of this module are in the docs' learning
-page).
+slower share, and on a shared virtual machine the speed of each process changes from one
+tick to the next (measured in the docs' learning page, with the speed-ups of both
+schemes).
 
 A lane's tick depends only on its state and its actions, and every process steps it with
 the same code, so which process steps a lane changes nothing: the outputs are those of
@@ -31,6 +28,7 @@ import ctypes
 import multiprocessing
 import signal
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -40,14 +38,19 @@ from uavsim._threads import limited_threads_for_children
 from uavsim.envs.training import Lanes, LaneStep, TrainingConfig
 from uavsim.scenario.spec import Scenario
 
-__all__ = ["POLL_BEFORE_BLOCK_S", "WorkerLanes", "start_workers", "stop_workers"]
+__all__ = [
+    "LOCK_PATIENCE_S",
+    "POLL_BEFORE_BLOCK_S",
+    "WorkerLanes",
+    "start_workers",
+    "stop_workers",
+]
 
 #: How long a process polls a pipe before it blocks on it [s]: a worker for the word to
 #: step, the calling process for the workers' word that they are done. Both come within
 #: a millisecond or two, and a process that sleeps in between wakes slowly on a virtual
-#: machine: polling, two workers ran 8 500-11 300 lane-ticks per second against
-#: 7 900-9 300 blocking at once (6 pairs of runs in a row, measured with an earlier
-#: scheme); a process left waiting longer (the PPO update) blocks and takes no CPU.
+#: machine (the docs' learning page gives the measurement); a process left waiting
+#: longer (the PPO update) blocks and takes no CPU.
 POLL_BEFORE_BLOCK_S = 0.002
 
 
@@ -60,38 +63,54 @@ def _receive(pipe: Any) -> Any:
     return pipe.recv()
 
 
-def _taker(lanes: Lanes, lock: Any) -> Callable[[], int]:
-    """:meth:`Lanes.take` under ``lock`` (shared by every process of the lanes)."""
+#: How long a process waits for the lanes' lock before it checks that the other
+#: processes still run [s] (a process that died holding it never releases it).
+LOCK_PATIENCE_S = 0.5
+
+
+def _taker(lanes: Lanes, lock: Any, others_alive: Callable[[], bool]) -> Callable[[], int]:
+    """:meth:`Lanes.take` under ``lock`` (shared by every process of the lanes); a
+    RuntimeError when the lock stays taken and ``others_alive()`` is False."""
 
     def take() -> int:
-        with lock:
+        while not lock.acquire(timeout=LOCK_PATIENCE_S):
+            if not others_alive():
+                raise RuntimeError("lanes: a process of the lanes ended holding their lock")
+        try:
             return lanes.take()
+        finally:
+            lock.release()
 
     return take
+
+
+def _parent_alive() -> bool:
+    parent = multiprocessing.parent_process()
+    return parent is not None and parent.is_alive()
 
 
 def _worker(
     pipe: Any, spec: Sequence[Sequence[Scenario]], config: TrainingConfig, shared: Any, lock: Any
 ) -> None:
-    """A worker process: the lanes built on the shared buffer, stepped on the word."""
+    """A worker process: the lanes built on the shared buffer, stepped on the word; it
+    ends on any other word, or quietly when the calling process has gone."""
 
     def memory(nbytes: int) -> Any:
         if nbytes != len(shared):
             raise ValueError(f"lanes: {nbytes} bytes here, {len(shared)} shared")
         return shared
 
-    lanes = Lanes(spec, config, memory=memory)
-    lanes.warm_up()
-    take = _taker(lanes, lock)
-    pipe.send("ready")
-    while True:
-        if _receive(pipe) != "step":
-            pipe.close()
-            return
-        try:
-            pipe.send(("done", lanes.step_taken(take)))
-        except Exception as exc:  # reported to the calling process, which raises it
-            pipe.send(("error", f"{type(exc).__name__}: {exc}"))
+    with contextlib.suppress(BrokenPipeError, EOFError):  # the calling process has gone
+        lanes = Lanes(spec, config, memory=memory, fresh=False)
+        lanes.warm_up()
+        take = _taker(lanes, lock, _parent_alive)
+        pipe.send("ready")
+        while _receive(pipe) == "step":
+            try:
+                pipe.send(("done", lanes.step_taken(take)))
+            except Exception as exc:  # reported to the calling process, which raises it
+                pipe.send(("error", f"{type(exc).__name__}: {exc}"))
+        pipe.close()
 
 
 class WorkerLanes:
@@ -123,6 +142,9 @@ class WorkerLanes:
             raise ValueError(f"workers: must be >= 1, got {workers}")
         context = multiprocessing.get_context("spawn")
         self._shared: Any = None
+        self._pipes: list[Any] = []
+        self._procs: list[Any] = []
+        self._state = "ready"  # "broken" after a tick that failed; "closed"
 
         def memory(nbytes: int) -> Any:
             if workers == 1:
@@ -132,41 +154,89 @@ class WorkerLanes:
             return self._shared
 
         self._lanes = Lanes(lanes, config, memory=memory)
-        lock = context.Lock()
-        self._take = _taker(self._lanes, lock)  # holds the only reference to the lock here
+        self.n_slots = self._lanes.n_slots
+        self.obs_size = self._lanes.obs_size
+        self.sizes = self._lanes.sizes
+        self.lanes_stepped_here = 0
         count = min(workers, self._lanes.n_lanes) - 1  # no worker without a lane to take
-        self._pipes, self._procs = start_workers(
-            _worker, [(lanes, config, self._shared, lock)] * count
-        )
-        self._lanes.warm_up()  # while the workers build theirs
+        self._take: Callable[[], int] = self._lanes.take
+        self._lock: Any = None
+        if not count:
+            return
+        # Held by no local name, so that close() frees it even while an exception's
+        # traceback keeps this frame (Ctrl-C while the workers start): see close().
+        self._lock = context.Lock()
+        self._take = _taker(self._lanes, self._lock, self._workers_alive)
         try:
+            self._pipes, self._procs = start_workers(
+                _worker, [(lanes, config, self._shared, self._lock)] * count
+            )
+            self._lanes.warm_up()  # while the workers build theirs
             for pipe in self._pipes:
                 pipe.recv()  # "ready": built on the shared buffer, warmed up
         except (EOFError, OSError):
             self.close()
             raise RuntimeError("lanes: a worker process ended while building its lanes") from None
-        self.n_slots = self._lanes.n_slots
-        self.obs_size = self._lanes.obs_size
-        self.sizes = self._lanes.sizes
-        self.lanes_stepped_here = 0
+        except BaseException as exc:  # Ctrl-C among them: no worker is left behind
+            # and the lock is freed: the finished frames of the traceback (inside
+            # start_workers) would keep it
+            traceback.clear_frames(exc.__traceback__)
+            self.close()
+            raise
+
+    def _workers_alive(self) -> bool:
+        return all(proc.is_alive() for proc in self._procs)
+
+    def _check(self) -> None:
+        if self._state == "closed":
+            raise RuntimeError("lanes: closed")
 
     def reset(self) -> np.ndarray:
-        """Every lane's first episode (stepped here); observations (slots, size)."""
+        """Every lane's first episode (stepped here); observations (slots, size). Also
+        after a tick that failed: the lanes are whole again."""
+        self._check()
+        self._state = "ready"
         return self._lanes.reset()
 
     def step(self, actions: np.ndarray) -> LaneStep:
-        """One tick of every lane, stepped by whichever process takes it."""
+        """One tick of every lane, stepped by whichever process takes it.
+
+        Raises
+        ------
+        ValueError
+            A bad action (nothing is stepped).
+        RuntimeError
+            A worker failed or ended, or an earlier tick failed (some lanes were stepped,
+            others not: :meth:`reset` makes the lanes whole again), or the lanes are
+            closed.
+        """
+        self._check()
+        if self._state == "broken":
+            raise RuntimeError("lanes: an earlier tick failed; reset the lanes first")
         self._lanes.start_tick(actions)
+        self._state = "broken"  # until every process has answered for this tick
+        sent = 0
+        replies: list[tuple[str, Any]] = []
         try:
-            for pipe in self._pipes:
-                pipe.send("step")
-            self.lanes_stepped_here += self._lanes.step_taken(self._take)
-            replies = [_receive(pipe) for pipe in self._pipes]
+            try:
+                for pipe in self._pipes:
+                    pipe.send("step")
+                    sent += 1
+                here = self._lanes.step_taken(self._take)
+            finally:
+                # every word sent is answered before anything else happens, whatever this
+                # process met (Ctrl-C among it): the pipes stay in step with the ticks
+                replies = [_receive(pipe) for pipe in self._pipes[:sent]]
         except (EOFError, OSError):  # BrokenPipeError among them
             raise RuntimeError("lanes: a worker process has ended") from None
-        for kind, value in replies:
-            if kind == "error":
-                raise RuntimeError(f"lanes: a worker failed: {value}")
+        errors = [value for kind, value in replies if kind == "error"]
+        if errors:
+            raise RuntimeError(f"lanes: a worker failed: {errors[0]}")
+        total = here + sum(value for _, value in replies)
+        if total != self._lanes.n_lanes:  # cannot happen while the protocol holds
+            raise RuntimeError(f"lanes: {total} lanes stepped of {self._lanes.n_lanes}")
+        self.lanes_stepped_here += here
+        self._state = "ready"
         return self._lanes.outcome()
 
     def close(self) -> None:
@@ -177,6 +247,8 @@ class WorkerLanes:
         # than at an exit that may skip it (the command ends a Ctrl-C with os._exit, and
         # multiprocessing's resource tracker then warns of a leaked semaphore)
         self._take = self._lanes.take
+        self._lock = None
+        self._state = "closed"
 
 
 def _ignoring_interrupts(target: Callable[..., None], *args: Any) -> None:

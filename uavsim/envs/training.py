@@ -168,9 +168,10 @@ class TrainingMission:
         half = 0.5 * base.cell_m  # the mission clips to the scenario map's cell centres
         self._lo = np.array([half, half])
         self._hi = np.array([base.width_m - half, base.height_m - half])
-        self._starts = np.array([a.start_xy for a in agents], dtype=float)
+        #: The agents' start positions [m], shape (n_agents, 2).
+        self.starts = np.array([a.start_xy for a in agents], dtype=float)
         self.bind(bytearray(self.state_nbytes))
-        self.positions = self._starts
+        self.positions = self.starts
 
     @property
     def state_nbytes(self) -> int:
@@ -213,7 +214,7 @@ class TrainingMission:
         """A new episode from the scenario's starts; every agent's observation, shape
         (n_agents, size)."""
         self.last_seen[:] = 0
-        self.positions = self._starts
+        self.positions = self.starts
         self._kinematics[1:] = 0.0  # velocities and last moves
         self.tick = 0
         self.map_tick = 0
@@ -336,9 +337,10 @@ class LaneStep:
 class Lanes:
     """Several missions, each lane in a loop over its scenarios, stepped in this process.
 
-    Everything a tick changes is kept in one buffer (:attr:`buffer`): each lane's state
-    (its current mission's, :meth:`TrainingMission.bind`, its turn and running return),
-    the tick's actions and every output of the tick. A process that builds the same
+    Everything a tick changes that a later tick reads is kept in one buffer
+    (:attr:`buffer`): each lane's state (its current mission's,
+    :meth:`TrainingMission.bind`, its turn and running return), the tick's actions and
+    every output of the tick. A process that builds the same
     lanes on the same buffer (shared memory) can step any of them:
     :class:`uavsim.envs.lane_workers.WorkerLanes` has this process and its workers take
     the lanes of a tick in turn (:meth:`step_taken`).
@@ -351,7 +353,12 @@ class Lanes:
     config : TrainingConfig
     memory : callable, optional
         Given the bytes needed, returns the writable buffer to keep them in (default: a
-        new ``bytearray``).
+        new ``bytearray``; it must hold zeros, as a new ``bytearray`` or ``RawArray``
+        does).
+    fresh : bool, optional
+        Put every lane at its first mission's start, as before a :meth:`reset`
+        (default); False for a process that joins lanes whose buffer another process
+        set.
     """
 
     def __init__(
@@ -359,6 +366,7 @@ class Lanes:
         lanes: Sequence[Sequence[Scenario]],
         config: TrainingConfig,
         memory: Callable[[int], Any] = bytearray,
+        fresh: bool = True,
     ) -> None:
         self.config = config
         self._missions = [[TrainingMission(s, config) for s in lane] for lane in lanes]
@@ -395,6 +403,8 @@ class Lanes:
         for lane, offset in zip(self._missions, offsets, strict=False):
             for mission in lane:
                 mission.bind(self.buffer, int(offset))
+            if fresh:  # the rest of a mission's start is zeros
+                lane[0].positions = lane[0].starts
         views = {
             name: np.ndarray(shape, kind, self.buffer, int(offset))
             for (name, shape, kind), offset in zip(arrays, offsets[len(states) :], strict=False)
@@ -435,11 +445,14 @@ class Lanes:
         """Take a tick's actions, one per slot (checked here: a worker given a bad one
         would have to report it)."""
         actions = np.asarray(actions).reshape(self.n_slots)
-        bad = (actions < 0) | (actions >= self.config.n_headings)
-        if np.any(bad):
-            raise ValueError(
-                f"action: must be integers in [0, {self.config.n_headings}), got {actions[bad]}"
-            )
+        n = self.config.n_headings
+        good = (actions >= 0) & (actions < n)  # False for NaN
+        if actions.dtype.kind == "f":
+            good &= actions == np.floor(actions)
+        elif actions.dtype.kind not in "iu":
+            good = np.zeros(actions.shape, dtype=bool)
+        if not np.all(good):
+            raise ValueError(f"action: must be integers in [0, {n}), got {actions[~good]}")
         self._actions[:] = actions
         self._taken[0] = 0
 

@@ -351,11 +351,11 @@ def train(
         lanes: Any = WorkerLanes(lanes_spec, config, options.workers)
     else:
         lanes = Lanes(lanes_spec, config)
-    venv = _vec_env(lanes, options.n_headings, lanes.obs_size)
-    rollout = options.n_steps * venv.num_envs
-    batch = min(options.batch_size, rollout)
     start = time.perf_counter()
-    try:
+    try:  # the lanes are closed (the workers stopped) however this ends
+        venv = _vec_env(lanes, options.n_headings, lanes.obs_size)
+        rollout = options.n_steps * venv.num_envs
+        batch = min(options.batch_size, rollout)
         if resume:
             model = PPO.load(latest, env=venv, device="cpu")
             curve = _Curve.read(folder)
@@ -426,7 +426,7 @@ def train(
         if bar is not None:
             bar.close()
     finally:
-        venv.close()
+        lanes.close()
     steps_done = int(model.num_timesteps)
     _save(model, checkpoints, steps_done)
     wall = wall_before + time.perf_counter() - start
