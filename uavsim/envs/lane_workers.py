@@ -161,6 +161,7 @@ class WorkerLanes:
         count = min(workers, self._lanes.n_lanes) - 1  # no worker without a lane to take
         self._take: Callable[[], int] = self._lanes.take
         self._lock: Any = None
+        self._owed: list[int] = []
         if not count:
             return
         # Held by no local name, so that close() frees it even while an exception's
@@ -171,6 +172,7 @@ class WorkerLanes:
             self._pipes, self._procs = start_workers(
                 _worker, [(lanes, config, self._shared, self._lock)] * count
             )
+            self._owed = [0] * count  # answers not yet read, per worker
             self._lanes.warm_up()  # while the workers build theirs
             for pipe in self._pipes:
                 pipe.recv()  # "ready": built on the shared buffer, warmed up
@@ -191,10 +193,23 @@ class WorkerLanes:
         if self._state == "closed":
             raise RuntimeError("lanes: closed")
 
+    def _answers(self) -> list[tuple[str, Any]]:
+        """Every answer owed for the words sent (a worker answers each "step" once)."""
+        answers = []
+        try:
+            for n, pipe in enumerate(self._pipes):
+                while self._owed[n]:
+                    answers.append(_receive(pipe))
+                    self._owed[n] -= 1
+        except (EOFError, OSError):  # BrokenPipeError among them
+            raise RuntimeError("lanes: a worker process has ended") from None
+        return answers
+
     def reset(self) -> np.ndarray:
         """Every lane's first episode (stepped here); observations (slots, size). Also
         after a tick that failed: the lanes are whole again."""
         self._check()
+        self._answers()  # after a tick that failed: the workers are done with it
         self._state = "ready"
         return self._lanes.reset()
 
@@ -215,18 +230,16 @@ class WorkerLanes:
             raise RuntimeError("lanes: an earlier tick failed; reset the lanes first")
         self._lanes.start_tick(actions)
         self._state = "broken"  # until every process has answered for this tick
-        sent = 0
-        replies: list[tuple[str, Any]] = []
         try:
             try:
-                for pipe in self._pipes:
+                for n, pipe in enumerate(self._pipes):
                     pipe.send("step")
-                    sent += 1
+                    self._owed[n] += 1
                 here = self._lanes.step_taken(self._take)
             finally:
                 # every word sent is answered before anything else happens, whatever this
                 # process met (Ctrl-C among it): the pipes stay in step with the ticks
-                replies = [_receive(pipe) for pipe in self._pipes[:sent]]
+                replies = self._answers()
         except (EOFError, OSError):  # BrokenPipeError among them
             raise RuntimeError("lanes: a worker process has ended") from None
         errors = [value for kind, value in replies if kind == "error"]
@@ -242,7 +255,7 @@ class WorkerLanes:
     def close(self) -> None:
         """Stop the workers and free the lock; idempotent."""
         stop_workers(self._pipes, self._procs)
-        self._pipes, self._procs = [], []
+        self._pipes, self._procs, self._owed = [], [], []
         # the lock's named semaphore is unlinked when the lock is collected: now, rather
         # than at an exit that may skip it (the command ends a Ctrl-C with os._exit, and
         # multiprocessing's resource tracker then warns of a leaked semaphore)
