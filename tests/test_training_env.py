@@ -12,7 +12,7 @@ import pytest
 pytest.importorskip("gymnasium")
 
 from tests.scenarios import trio
-from uavsim.envs.lane_workers import WorkerLanes, _taker
+from uavsim.envs.lane_workers import LostLockError, WorkerLanes, _taker
 from uavsim.envs.training import Lanes, TrainingConfig, TrainingMission
 from uavsim.planner.policy_obs import PolicyObservation, staleness, unmonitored_share
 from uavsim.scenario.generate import generate_family
@@ -188,8 +188,23 @@ def test_a_lock_left_taken_by_a_process_that_ended_is_an_error() -> None:
     lock = multiprocessing.get_context("spawn").Lock()
     lock.acquire()  # as by a process that died holding it
     take = _taker(Lanes(_spec(), TrainingConfig()), lock, others_alive=lambda: False)
-    with pytest.raises(RuntimeError, match="ended holding their lock"):
+    with pytest.raises(LostLockError, match="ended holding their lock"):
         take()
+
+
+def test_lanes_whose_lock_was_lost_stop_their_workers() -> None:
+    # the other workers wait for the lock and cannot answer: they are stopped, not waited for
+    away = WorkerLanes(_spec(), TrainingConfig(), workers=3)
+
+    def lost() -> int:
+        raise LostLockError("lanes: a process of the lanes ended holding their lock")
+
+    away.reset()
+    away._take = lost
+    with pytest.raises(LostLockError):
+        away.step(np.zeros(7, dtype=int))
+    with pytest.raises(RuntimeError, match="lanes: closed"):
+        away.step(np.zeros(7, dtype=int))
 
 
 def test_the_training_observation_is_the_planners_builder_on_the_learning_grid() -> None:

@@ -41,6 +41,7 @@ from uavsim.scenario.spec import Scenario
 __all__ = [
     "LOCK_PATIENCE_S",
     "POLL_BEFORE_BLOCK_S",
+    "LostLockError",
     "WorkerLanes",
     "start_workers",
     "stop_workers",
@@ -68,14 +69,18 @@ def _receive(pipe: Any) -> Any:
 LOCK_PATIENCE_S = 0.5
 
 
+class LostLockError(RuntimeError):
+    """A process of the lanes ended while it held their lock (it is never released)."""
+
+
 def _taker(lanes: Lanes, lock: Any, others_alive: Callable[[], bool]) -> Callable[[], int]:
-    """:meth:`Lanes.take` under ``lock`` (shared by every process of the lanes); a
-    RuntimeError when the lock stays taken and ``others_alive()`` is False."""
+    """:meth:`Lanes.take` under ``lock`` (shared by every process of the lanes);
+    :class:`LostLockError` when the lock stays taken and ``others_alive()`` is False."""
 
     def take() -> int:
         while not lock.acquire(timeout=LOCK_PATIENCE_S):
             if not others_alive():
-                raise RuntimeError("lanes: a process of the lanes ended holding their lock")
+                raise LostLockError("lanes: a process of the lanes ended holding their lock")
         try:
             return lanes.take()
         finally:
@@ -236,6 +241,9 @@ class WorkerLanes:
                     pipe.send("step")
                     self._owed[n] += 1
                 here = self._lanes.step_taken(self._take)
+            except LostLockError:
+                self.close()  # the other workers wait for the lock: they cannot answer
+                raise
             finally:
                 # every word sent is answered before anything else happens, whatever this
                 # process met (Ctrl-C among it): the pipes stay in step with the ticks
