@@ -135,6 +135,15 @@ def test_a_bad_action_is_refused_before_any_lane_steps(bad: float) -> None:
         away.close()
 
 
+@pytest.mark.parametrize("bad", [8, -1, np.nan, 2.5])
+def test_a_mission_refuses_the_actions_lanes_refuse(bad: float) -> None:
+    mission = TrainingMission(trio(2.0), TrainingConfig())
+    mission.reset()
+    with pytest.raises(ValueError, match=r"action: must be integers in \[0, 8\)"):
+        mission.step(np.array([0, bad, 1]))
+    assert mission.tick == 0
+
+
 def test_lanes_stepped_before_a_reset_fly_from_the_starts() -> None:
     mission = TrainingMission(trio(2.0), TrainingConfig())
     lanes = Lanes([[trio(2.0)]], TrainingConfig())

@@ -151,11 +151,13 @@ class WorkerLanes:
         self._procs: list[Any] = []
         self._state = "ready"  # "broken" after a tick that failed; "closed"
 
+        count = min(workers, len(lanes)) - 1  # no worker without a lane to take
+
         def memory(nbytes: int) -> Any:
-            if workers == 1:
-                self._shared = bytearray(nbytes)
-            else:
+            if count:
                 self._shared = context.RawArray(ctypes.c_uint8, nbytes)
+            else:
+                self._shared = bytearray(nbytes)
             return self._shared
 
         self._lanes = Lanes(lanes, config, memory=memory)
@@ -163,11 +165,11 @@ class WorkerLanes:
         self.obs_size = self._lanes.obs_size
         self.sizes = self._lanes.sizes
         self.lanes_stepped_here = 0
-        count = min(workers, self._lanes.n_lanes) - 1  # no worker without a lane to take
         self._take: Callable[[], int] = self._lanes.take
         self._lock: Any = None
         self._owed: list[int] = []
         if not count:
+            self._lanes.warm_up()  # as with workers: no tick loads the kernels
             return
         # Held by no local name, so that close() frees it even while an exception's
         # traceback keeps this frame (Ctrl-C while the workers start): see close().

@@ -67,6 +67,7 @@ __all__ = [
     "Lanes",
     "TrainingConfig",
     "TrainingMission",
+    "action_indices",
     "moves",
 ]
 
@@ -98,6 +99,26 @@ def moves(n_headings: int) -> np.ndarray:
     """The unit moves of the actions, shape (n_headings, 2): the ``efe`` planner's
     headings (east first, counter-clockwise) at the full step."""
     return EfePlanner(n_headings=n_headings, step_fractions=(1.0,)).policies(1.0)
+
+
+def action_indices(actions: Sequence[int] | np.ndarray, n_headings: int, size: int) -> np.ndarray:
+    """``size`` actions as move indices (intp), each an integer in ``[0, n_headings)``
+    (integral floats count; NaN, fractions and other kinds do not).
+
+    Raises
+    ------
+    ValueError
+        ``"action: must be integers in [0, n), got ..."``, the bad ones.
+    """
+    values = np.asarray(actions).reshape(size)
+    good = (values >= 0) & (values < n_headings)  # False for NaN
+    if values.dtype.kind == "f":
+        good &= values == np.floor(values)
+    elif values.dtype.kind not in "iu":
+        good = np.zeros(values.shape, dtype=bool)
+    if not np.all(good):
+        raise ValueError(f"action: must be integers in [0, {n_headings}), got {values[~good]}")
+    return values.astype(np.intp)
 
 
 class _StateRow:
@@ -239,11 +260,13 @@ class TrainingMission:
         Raises
         ------
         ValueError
-            An action outside ``[0, n_headings)``.
+            An action that is not an integer in ``[0, n_headings)`` (:func:`action_indices`).
         """
-        index = np.asarray(actions, dtype=np.intp).reshape(self.n_agents)
-        if np.any((index < 0) | (index >= len(self.moves))):
-            raise ValueError(f"action: must be integers in [0, {len(self.moves)}), got {actions}")
+        return self.advance(action_indices(actions, len(self.moves), self.n_agents))
+
+    def advance(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` with the actions already checked (:func:`action_indices`), as
+        :class:`Lanes` has them."""
         waypoints = self._clip(self.positions + self.moves[index] * self.steps[:, None])
         before = self.positions.copy()  # a view of the state, which _fly rewrites
         self._fly(waypoints)
@@ -444,16 +467,7 @@ class Lanes:
     def start_tick(self, actions: np.ndarray) -> None:
         """Take a tick's actions, one per slot (checked here: a worker given a bad one
         would have to report it)."""
-        actions = np.asarray(actions).reshape(self.n_slots)
-        n = self.config.n_headings
-        good = (actions >= 0) & (actions < n)  # False for NaN
-        if actions.dtype.kind == "f":
-            good &= actions == np.floor(actions)
-        elif actions.dtype.kind not in "iu":
-            good = np.zeros(actions.shape, dtype=bool)
-        if not np.all(good):
-            raise ValueError(f"action: must be integers in [0, {n}), got {actions[~good]}")
-        self._actions[:] = actions
+        self._actions[:] = action_indices(actions, self.config.n_headings, self.n_slots)
         self._taken[0] = 0
 
     def step_lane(self, n: int) -> None:
@@ -461,7 +475,7 @@ class Lanes:
         to the buffer (a lane whose episode ends starts its next one)."""
         first, last = self._first[n], self._first[n + 1]
         mission = self._current(n)
-        obs, rewards = mission.step(self._actions[first:last])
+        obs, rewards = mission.advance(self._actions[first:last])
         self._running[n] -= mission.penalty
         self._rewards[first:last] = rewards
         self._ended[n] = mission.done

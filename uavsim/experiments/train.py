@@ -325,7 +325,7 @@ def train(
             f"uavsim train needs the 'train' extra (pip install 'uavsim[train]'): {exc}"
         ) from None
     from uavsim.envs.lane_workers import WorkerLanes
-    from uavsim.envs.training import Lanes, TrainingConfig
+    from uavsim.envs.training import TrainingConfig
 
     folder = Path(out)
     checkpoints = folder / "checkpoints"
@@ -347,10 +347,7 @@ def train(
         raise ConfigError(str(exc)) from None
     scenarios = scenarios_of(options)
     lanes_spec = lanes_of(scenarios, options.lanes or 8)
-    if options.workers > 1:
-        lanes: Any = WorkerLanes(lanes_spec, config, options.workers)
-    else:
-        lanes = Lanes(lanes_spec, config)
+    lanes = WorkerLanes(lanes_spec, config, options.workers)  # 1: all in this process
     start = time.perf_counter()
     try:  # the lanes are closed (the workers stopped) however this ends
         venv = _vec_env(lanes, options.n_headings, lanes.obs_size)
