@@ -156,3 +156,34 @@ def test_depth_1_is_the_one_step_rule() -> None:
     waypoint = t.planner.choose(view.agents[0])
     np.testing.assert_allclose(waypoint, _centre(1, 2) + t.planner.policies(1.0)[np.argmin(g)])
     assert len(t.planner.plan_of(0)) == 1
+
+
+def test_compiled_branch_moves_equal_the_numpy_ones() -> None:
+    """The compiled bookkeeping of a depth (moved nadirs, one window, the looks within
+    reach) equals the numpy statement exactly: branches inside, on the edges and off the
+    map (an empty window), with and without team-mates."""
+    from uavsim.planner.efe.lookahead import branch_moves_compiled, branch_moves_numpy
+
+    rng = np.random.default_rng(3)
+    grid = Grid(rows=60, cols=90, cell_m=2.0)
+    moves = 12.0 * np.column_stack(
+        [np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)]
+    )
+    cases = 0
+    for _ in range(40):
+        n_b = int(rng.integers(1, 7))
+        here = rng.uniform(-30.0, [grid.width_m + 30.0, grid.height_m + 30.0], (n_b, 2))
+        if rng.random() < 0.2:  # every branch far off the map: no window
+            here = here + np.array([grid.width_m + 500.0, 0.0])
+        team = rng.uniform(0.0, [grid.width_m, grid.height_m], (int(rng.integers(0, 9)), 2))
+        team_now = team[: len(team) // 2]
+        radius = float(rng.uniform(3.0, 25.0))
+        reach = float(np.max(np.hypot(*moves.T)))
+        fast = branch_moves_compiled(grid, here, moves, radius, reach, team, team_now)
+        slow = branch_moves_numpy(grid, here, moves, radius, reach, team, team_now)
+        np.testing.assert_array_equal(fast[0], slow[0])
+        assert fast[1] == slow[1] or (fast[1].is_empty and slow[1].is_empty)
+        np.testing.assert_array_equal(fast[2], slow[2])
+        np.testing.assert_array_equal(fast[3], slow[3])
+        cases += int(not slow[1].is_empty) + int(0 < len(slow[2]) < len(team))
+    assert cases > 20  # windows found and looks filtered, not only the trivial answers

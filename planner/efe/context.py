@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from uavsim.planner.efe.compiled import load_kernels
 from uavsim.planner.efe.options import EfeOptions
 from uavsim.planner.efe.terms import retention
 from uavsim.planner.efe.visibility import Visibility
@@ -45,13 +46,22 @@ class TickContext:
     #: What is computed once per view, by key.
     cache: dict[tuple[Any, ...], Any] = field(default_factory=dict)
 
-    def cells_above_floor(self, m_t: np.ndarray) -> np.ndarray:
+    def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The map's ``m_t``, ``m_f`` and ``last_seen`` (read-only views, taken once per
+        view: every read of the map makes a new view)."""
+        grids = self.cache.get(("grids",))
+        if grids is None:
+            evidence = self.evidence
+            grids = self.cache[("grids",)] = (evidence.m_t, evidence.m_f, evidence.last_seen)
+        return grids
+
+    def cells_above_floor(self) -> np.ndarray:
         """Flat indices (row order) of the map's cells with ``m_t`` above the floor of the
-        pragmatic sum, int64 (found once per map state and shared by the agents)."""
-        key = ("floor", self.evidence.tick, m_t.__array_interface__["data"][0])
-        cells = self.cache.get(key)
+        pragmatic sum, int64 (found once per view and shared by the agents)."""
+        cells = self.cache.get(("floor",))
         if cells is None:
-            cells = self.cache[key] = np.flatnonzero(m_t.ravel() > MT_FLOOR)
+            m_t = self.grids()[0]
+            cells = self.cache[("floor",)] = np.flatnonzero(m_t.ravel() > MT_FLOOR)
         return cells
 
     def alpha_table(self, now: int, memory: float) -> np.ndarray:
@@ -60,6 +70,21 @@ class TickContext:
         table = self.cache.get(key)
         if table is None:
             table = self.cache[key] = retention(np.arange(now + 1), memory)
+        return table
+
+    def predictive_table(self, now: int, memory: float) -> np.ndarray:
+        """Every cell's predictive probability of a detection at tick ``now`` under the
+        retention of ``memory`` ticks [-], the map's shape (read-only; cached per tick
+        and ``T``, see :func:`uavsim.planner.efe.kernels.predictive_table`)."""
+        key = ("predictive", now, memory)
+        table = self.cache.get(key)
+        if table is None:
+            m_t, m_f, last_seen = self.grids()
+            table = np.empty(m_t.shape)
+            alpha = self.alpha_table(now, memory)
+            load_kernels().predictive_table(m_t, m_f, last_seen, alpha, now, table)
+            table.flags.writeable = False
+            table = self.cache[key] = table
         return table
 
     def team(self) -> np.ndarray:

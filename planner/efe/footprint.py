@@ -161,19 +161,16 @@ def one_step_compiled(
     vis = ctx.visibility.values
     radius = float(radius_m)
     cell = float(grid.cell_m)
-    m_t, last_seen = evidence.m_t, evidence.last_seen
+    m_t, _, last_seen = ctx.grids()
     kernels.epistemic(
-        nx, ny, kvec, radius, cell, m_t, evidence.m_f, last_seen, vis,
-        use_vis, alpha, now, mates, resolved, float(spacing * spacing), epistemic,
+        nx, ny, kvec, radius, cell, ctx.predictive_table(now, memory), vis, use_vis, mates,
+        resolved, float(spacing * spacing), epistemic,
     )  # fmt: skip
     if options.target_preference > 0:
-        cells = ctx.cells_above_floor(m_t)
-        cols = grid.cols
-        k0, k1 = np.searchsorted(cells, (win.i0 * cols, win.i1 * cols))
         kernels.pragmatic(
             nx, ny, radius, cell, m_t, last_seen, vis, use_vis, alpha, now,
-            np.ascontiguousarray(target_mates), cells, int(k0), int(k1), win.j0, win.j1,
-            pragmatic,
+            np.ascontiguousarray(target_mates), ctx.cells_above_floor(), win.i0, win.i1,
+            win.j0, win.j1, pragmatic,
         )  # fmt: skip
         pragmatic *= options.target_preference
     return epistemic, pragmatic

@@ -26,8 +26,15 @@ def value_field(ctx: TickContext, radius_m: float, now: int) -> tuple[np.ndarray
 
     The field depends on the radius only through the lattice's stride and the disc's
     reach (integers), so it is cached by those and the tick (and forgotten with the
-    view): agents whose radii differ by micrometres share it.
+    view): agents whose radii differ by micrometres share it. It is also found again by
+    the exact radius, without working out the integers (each depth of an agent's
+    search asks for it).
     """
+    # an agent asks again for the same radius at every depth of its search
+    exact = ("field of radius", now, radius_m)
+    cached = ctx.cache.get(exact)
+    if cached is not None:
+        return cached
     evidence = ctx.evidence
     options = ctx.options
     grid = evidence.grid
@@ -36,6 +43,7 @@ def value_field(ctx: TickContext, radius_m: float, now: int) -> tuple[np.ndarray
     key = ("field", now, stride, reach)
     cached = ctx.cache.get(key)
     if cached is not None:
+        ctx.cache[exact] = cached
         return cached
     rows = np.arange(stride // 2, grid.rows, stride)
     cols = np.arange(stride // 2, grid.cols, stride)
@@ -52,7 +60,7 @@ def value_field(ctx: TickContext, radius_m: float, now: int) -> tuple[np.ndarray
     disc = disc_sum(value, reach)
     gx, gy = np.meshgrid((cols + 0.5) * grid.cell_m, (rows + 0.5) * grid.cell_m)
     out = (np.column_stack([gx.ravel(), gy.ravel()]), disc.ravel())
-    ctx.cache[key] = out
+    ctx.cache[key] = ctx.cache[exact] = out
     return out
 
 

@@ -9,17 +9,24 @@ oracle (``EfePlanner.compiled = False``) and ``tests/test_efe_kernels.py`` check
 kernels against it (``G``, the epistemic and the pragmatic sums to <= 1e-9 relative, on
 random maps, team-mates, occluders and footprints over the map's edges). The kernels:
 
-``epistemic(nx, ny, kvec, radius, cell, m_t, m_f, last_seen, vis, use_vis, alpha, now,
-mates, per_sample, out)``
+``predictive_table(m_t, m_f, last_seen, alpha, now, out)``
+    every cell's predictive probability of a detection at tick ``now``, once per tick
+    and retention (shared by the agents' calls of ``epistemic``).
+``epistemic(nx, ny, kvec, radius, cell, predictive, vis, use_vis, mates, seen,
+per_sample, out)``
     the expected information gain of every policy over its footprint lattice.
 ``pragmatic(nx, ny, radius, cell, m_t, last_seen, vis, use_vis, alpha, now, mates,
-cells, k0, k1, j0, j1, out)``
+cells, i0, i1, j0, j1, out)``
     ``sum alpha m_t v w (team miss)`` of every policy over the cells of a window with
     ``m_t`` above the floor (times the preference, outside): ``cells`` lists the map's
     cells above the floor (flat, row order; found once per view by numpy, shared by the
-    agents), ``[k0, k1)`` the part in the window's rows.
+    agents), of which the kernel sums those in the window's rows ``[i0, i1)``.
 ``horizon(nx, ny, gx, gy, value, d_all, nearest, share, px, py, length, out)``
     the horizon term: the best goal's (shared) value discounted by its distance.
+``branch_moves(here, moves, lo, x_hi, y_hi, cell, rows, cols, window_radius, team,
+team_now, reachable2, nadirs, near, near_now, bounds)``
+    a search's kept branches moved by every later move, their window and the
+    team-mates' looks they can meet (the bookkeeping of one depth, in one call).
 ``clearance(ox, oy, px, py, dirs, lengths, out)``
     the least distance from every policy's straight step to another agent.
 ``learn_visibility(seen, hidden, vis, blocked, footprint, observed, i0, j0, partial)``
@@ -51,6 +58,13 @@ policies x 317 lattice samples, ~4 team-mates within reach, ~500 cells above the
   mate's disc is computed exactly as the oracle does, so the same samples count.
 - *Retention by table.* ``alpha = exp(-age / T)`` for an integer age is read from a
   table of ``exp(-a / T)``, ``a = 0..now``, computed by numpy once per tick and radius.
+- *The predictive probability by table.* A sample's ``p = (1 + alpha (m_t - m_f)) / 2``
+  is that of its cell: computed for every cell once per tick and retention
+  (:func:`predictive_table`, ~0.2 ms on the paper's map) instead of at every sample of
+  every call (some thirty calls per tick on ``paper-swarm``), the sample loop reads one
+  array where it read four (``m_t``, ``m_f``, ``last_seen`` and the retention table).
+  The same expression on the same operands: the same bits. Measured, ``epistemic``
+  alone: 216 against 282 us per call.
 - *The horizon term's maximum* ``max_g V_g exp(-d_g / L)`` is that of
   ``ln V_g - d_g / L``: one logarithm per goal, a square root per (policy, goal), one
   exponential per policy (of the best goal, as the oracle computes it).
@@ -82,11 +96,13 @@ from uavsim.planner.fast.arith import (
 )
 
 __all__ = [
+    "branch_moves",
     "clearance",
     "epistemic",
     "horizon",
     "learn_visibility",
     "pragmatic",
+    "predictive_table",
     "warm_up",
 ]
 
@@ -123,9 +139,23 @@ def _age_index(now, last, size):
 
 
 @njit(**JIT)
+def predictive_table(m_t, m_f, last_seen, alpha, now, out):
+    """Every cell's predictive probability of a detection, into ``out`` (shape of ``m_t``):
+    ``p = (1 + alpha (m_t - m_f)) / 2``, ``alpha`` read from the retention table by the
+    cell's age at tick ``now`` (the evidence retained since the cell was last seen)."""
+    mt_flat = m_t.reshape(-1)
+    mf_flat = m_f.reshape(-1)
+    last_flat = last_seen.reshape(-1)
+    out_flat = out.reshape(-1)
+    n_age = alpha.size
+    for c in range(mt_flat.size):  # vectorises (a gather from the table)
+        a = alpha[_age_index(now, last_flat[c], n_age)]
+        out_flat[c] = 0.5 * (1.0 + a * (mt_flat[c] - mf_flat[c]))
+
+
+@njit(**JIT)
 def epistemic(
-    nx, ny, kvec, radius, cell, m_t, m_f, last_seen, vis, use_vis, alpha, now, mates,
-    seen, per_sample, out,
+    nx, ny, kvec, radius, cell, predictive, vis, use_vis, mates, seen, per_sample, out
 ):  # fmt: skip
     """Expected information gain of every policy [nats], into ``out`` (shape (P,)).
 
@@ -135,19 +165,17 @@ def epistemic(
     (M, 2): the nadirs of the earlier looks that see with the footprint's profile ``w``
     (team-mates) [m]; ``seen`` (P, S, 2): per policy, the nadirs of earlier looks that
     resolve every visible cell of their disc (the agent's own earlier plan steps) [m];
-    ``alpha``: ``exp(-a / T)`` by age ``a``.
+    ``predictive`` (rows, cols): every cell's predictive probability of a detection
+    (:func:`predictive_table`).
     """
-    rows, cols = m_t.shape
-    mt_flat = m_t.reshape(-1)
-    mf_flat = m_f.reshape(-1)
-    last_flat = last_seen.reshape(-1)
+    rows, cols = predictive.shape
+    p_flat = predictive.reshape(-1)
     vis_flat = vis.reshape(-1)
     n_pol = nx.size
     k1 = kvec.size
     r2 = radius * radius
     two_r2 = 2.0 * radius * radius
     inv = 1.0 / (2.0 * radius * radius)
-    n_age = alpha.size
     n_mates = mates.shape[0]
     n_seen = seen.shape[1]
     # the lattice cut to the disc, row by row: row r holds the columns b0[r] .. b0[r] +
@@ -214,8 +242,7 @@ def epistemic(
                     onmap[s] = False
         for s in range(n):
             c = cidx[s]
-            a = alpha[_age_index(now, last_flat[c], n_age)]
-            pp = 0.5 * (1.0 + a * (mt_flat[c] - mf_flat[c]))
+            pp = p_flat[c]
             v = vis_flat[c] if use_vis else 1.0
             on = onmap[s]
             buf_p[s] = pp if on else 0.5
@@ -301,16 +328,18 @@ def epistemic(
 
 @njit(**JIT)
 def pragmatic(
-    nx, ny, radius, cell, m_t, last_seen, vis, use_vis, alpha, now, mates, cells, k0, k1,
+    nx, ny, radius, cell, m_t, last_seen, vis, use_vis, alpha, now, mates, cells, i0, i1,
     j0, j1, out,
 ):  # fmt: skip
     """``sum_c alpha_c m_t,c v_c w_uc (team miss)`` of every policy ``u``, into ``out``.
 
-    Over the cells ``cells[k0:k1]`` (flat indices in row order: the map's cells above the
-    ``m_t`` floor in the rows of the window) whose column lies in ``[j0, j1)``;
-    ``w_uc = exp(-e^2 / 2 r^2)`` within the disc, 0 outside.
+    Over the cells of ``cells`` (flat indices in row order: the map's cells above the
+    ``m_t`` floor) in the window's rows ``[i0, i1)`` (found by bisection) whose column
+    lies in ``[j0, j1)``; ``w_uc = exp(-e^2 / 2 r^2)`` within the disc, 0 outside.
     """
     cols = m_t.shape[1]
+    k0 = np.searchsorted(cells, i0 * cols)
+    k1 = np.searchsorted(cells, i1 * cols)
     mt_flat = m_t.reshape(-1)
     last_flat = last_seen.reshape(-1)
     vis_flat = vis.reshape(-1)
@@ -402,6 +431,58 @@ def horizon(nx, ny, gx, gy, value, d_all, nearest, share, px, py, length, out):
 
 
 @njit(**JIT)
+def branch_moves(
+    here, moves, lo, x_hi, y_hi, cell, rows, cols, window_radius, team, team_now,
+    reachable2, nadirs, near, near_now, bounds,
+):  # fmt: skip
+    """Every branch's end ``here`` (B, 2) moved by every move (K', 2) and clipped to
+    ``[lo, x_hi] x [lo, y_hi]``, into ``nadirs`` (B K', 2); the block of the branches'
+    windows of ``window_radius``, into ``bounds`` ``(i0, i1, j0, j1)`` (zeros when every
+    window is empty); whether each look of ``team`` and ``team_now`` is closer than
+    ``sqrt(reachable2)`` to one of ``here``, into ``near`` and ``near_now``. The
+    operations of ``Grid.clip_xy``, ``Grid.bounding_window_of`` and the look filter of
+    :func:`uavsim.planner.efe.lookahead.branch_moves_numpy`, in their order."""
+    n_b = here.shape[0]
+    n_m = moves.shape[0]
+    for b in range(n_b):
+        for k in range(n_m):
+            x = here[b, 0] + moves[k, 0]
+            y = here[b, 1] + moves[k, 1]
+            nadirs[b * n_m + k, 0] = min(max(x, lo), x_hi)
+            nadirs[b * n_m + k, 1] = min(max(y, lo), y_hi)
+    found = False
+    i_lo, i_hi, j_lo, j_hi = 0.0, 0.0, 0.0, 0.0
+    for b in range(n_b):
+        x = here[b, 0]
+        y = here[b, 1]
+        j0 = max(0.0, np.ceil((x - window_radius) / cell - 0.5))
+        j1 = min(float(cols), np.floor((x + window_radius) / cell - 0.5) + 1)
+        i0 = max(0.0, np.ceil((y - window_radius) / cell - 0.5))
+        i1 = min(float(rows), np.floor((y + window_radius) / cell - 0.5) + 1)
+        if i1 > i0 and j1 > j0:
+            if not found:
+                i_lo, i_hi, j_lo, j_hi = i0, i1, j0, j1
+                found = True
+            else:
+                i_lo = min(i_lo, i0)
+                i_hi = max(i_hi, i1)
+                j_lo = min(j_lo, j0)
+                j_hi = max(j_hi, j1)
+    bounds[0] = np.int64(i_lo)
+    bounds[1] = np.int64(i_hi)
+    bounds[2] = np.int64(j_lo)
+    bounds[3] = np.int64(j_hi)
+    for looks, out in ((team, near), (team_now, near_now)):
+        for m in range(looks.shape[0]):
+            hit = False
+            for b in range(n_b):
+                dx = looks[m, 0] - here[b, 0]
+                dy = looks[m, 1] - here[b, 1]
+                hit |= dx * dx + dy * dy < reachable2
+            out[m] = hit
+
+
+@njit(**JIT)
 def clearance(ox, oy, px, py, dirs, lengths, out):
     """Least distance from every policy's straight step to the points ``(ox, oy)`` [m].
 
@@ -483,13 +564,18 @@ def warm_up() -> None:
     alpha = np.ones(3)
     out = np.zeros(3)
     seen = np.zeros((3, 1, 2))
-    epistemic(
-        v1, v1, kvec, 1.0, 1.0, ro(z), ro(z), last, vis, True, alpha, 2, mates, seen, 1.0, out
-    )
+    table = np.zeros((4, 4))
+    predictive_table(ro(z), ro(z), last, alpha, 2, table)
+    epistemic(v1, v1, kvec, 1.0, 1.0, ro(table), vis, True, mates, seen, 1.0, out)
     cells = np.zeros(2, dtype=np.int64)
     pragmatic(v1, v1, 1.0, 1.0, ro(z), last, vis, True, alpha, 2, mates, cells, 0, 2, 0, 4, out)
     horizon(v1, v1, v1, v1, v1, np.ones((3, 2)), v1, True, 0.0, 0.0, 1.0, out)
     clearance(v1, v1, 0.0, 0.0, np.zeros((3, 2)), v1, out)
+    xy = np.zeros((3, 2))
+    flags = np.zeros(3, dtype=np.bool_)
+    bounds = np.zeros(4, dtype=np.int64)
+    moved = np.zeros((9, 2))  # 3 branches x 3 moves
+    branch_moves(xy, xy, 0.5, 1.0, 1.0, 1.0, 4, 4, 1.0, xy, xy, 1.0, moved, flags, flags, bounds)
     mask = ro(np.zeros((2, 2), dtype=np.uint8))
     counts = np.zeros((4, 4), dtype=np.int32)
     blocked = np.zeros((4, 4), dtype=np.bool_)

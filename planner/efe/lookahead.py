@@ -59,11 +59,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uavsim.models.grid import Grid, Window
+from uavsim.planner.efe.compiled import load_kernels
 from uavsim.planner.efe.context import TickContext
 from uavsim.planner.efe.footprint import FootprintLattice, one_step
 from uavsim.planner.efe.horizon import future_value
 
-__all__ = ["Branches", "Weights", "extend", "horizon_ahead", "team_looks"]
+__all__ = [
+    "Branches",
+    "Weights",
+    "branch_moves_compiled",
+    "branch_moves_numpy",
+    "extend",
+    "horizon_ahead",
+    "team_looks",
+]
 
 
 @dataclass(frozen=True)
@@ -187,6 +197,79 @@ def _within(looks: np.ndarray, heres: np.ndarray, distance_m: float) -> np.ndarr
     return looks[np.any(d2 < distance_m * distance_m, axis=1)]
 
 
+def branch_moves_numpy(
+    grid: Grid,
+    here: np.ndarray,
+    moves: np.ndarray,
+    radius_m: float,
+    reach: float,
+    team: np.ndarray,
+    team_now: np.ndarray,
+) -> tuple[np.ndarray, Window, np.ndarray, np.ndarray]:
+    """Where every kept branch goes by every move, and what its footprints can meet.
+
+    Parameters
+    ----------
+    grid : Grid
+        The map.
+    here : ndarray, shape (B, 2)
+        The branches' last nadirs [m].
+    moves : ndarray, shape (K', 2)
+        The later moves [m].
+    radius_m : float
+        Sensor radius [m].
+    reach : float
+        The longest move [m].
+    team, team_now : ndarray, shape (m, 2) and (t, 2)
+        The team-mates' looks up to this depth and at it [m].
+
+    Returns
+    -------
+    nadirs : ndarray, shape (B K', 2)
+        Branch ``b``'s move ``k`` at row ``b K' + k``, clipped to the map [m].
+    window : Window
+        One window for all the branches: the block of every ``here``'s
+        :meth:`~uavsim.models.grid.Grid.window` of ``reach + radius_m``.
+    mates, mates_now : ndarray, shape (m', 2) and (t', 2)
+        The looks of ``team`` and ``team_now`` (in their order) closer than ``2 radius_m +
+        reach`` to one of ``here``: those a new footprint can overlap.
+    """
+    nadirs = grid.clip_xy((here[:, None, :] + moves[None, :, :]).reshape(-1, 2))
+    win = grid.bounding_window_of(here, reach + radius_m)
+    reachable = 2.0 * radius_m + reach
+    mates, mates_now = (_within(looks, here, reachable) for looks in (team, team_now))
+    return nadirs, win, mates, mates_now
+
+
+def branch_moves_compiled(
+    grid: Grid,
+    here: np.ndarray,
+    moves: np.ndarray,
+    radius_m: float,
+    reach: float,
+    team: np.ndarray,
+    team_now: np.ndarray,
+) -> tuple[np.ndarray, Window, np.ndarray, np.ndarray]:
+    """:func:`branch_moves_numpy` in one call of
+    :func:`uavsim.planner.efe.kernels.branch_moves` (the same floating-point operations,
+    so the same nadirs, window and looks)."""
+    nadirs = np.empty((len(here) * len(moves), 2))
+    near = np.empty(len(team), dtype=np.bool_)
+    near_now = np.empty(len(team_now), dtype=np.bool_)
+    bounds = np.empty(4, dtype=np.int64)
+    half = 0.5 * grid.cell_m
+    reachable = 2.0 * radius_m + reach
+    load_kernels().branch_moves(
+        np.ascontiguousarray(here), np.ascontiguousarray(moves, dtype=float),
+        half, grid.width_m - half, grid.height_m - half, grid.cell_m, grid.rows, grid.cols,
+        reach + radius_m, np.ascontiguousarray(team, dtype=float),
+        np.ascontiguousarray(team_now, dtype=float), reachable * reachable,
+        nadirs, near, near_now, bounds,
+    )  # fmt: skip
+    i0, i1, j0, j1 = bounds.tolist()
+    return nadirs, Window(i0, i1, j0, j1), team[near], team_now[near_now]
+
+
 def extend(
     ctx: TickContext,
     lattice: FootprintLattice,
@@ -244,13 +327,10 @@ def extend(
         return branches
     reach = float(np.max(np.hypot(*moves.T))) if n_m else 0.0
     here = branches.nadirs[:, -1, :]  # (B, 2)
-    nadirs = grid.clip_xy((here[:, None, :] + moves[None, :, :]).reshape(-1, 2))
+    moved = branch_moves_compiled if ctx.compiled else branch_moves_numpy
+    nadirs, win, mates, mates_now = moved(grid, here, moves, radius_m, reach, team, team_now)
     # every candidate's own earlier looks: its branch's nadirs so far
     own = np.repeat(branches.nadirs, n_m, axis=0)  # (B K, d - 1, 2)
-    # one window and one set of team-mates for all the branches (those that can meet any)
-    win = grid.bounding_window_of(here, reach + radius_m)
-    reachable = 2.0 * radius_m + reach
-    mates, mates_now = (_within(looks, here, reachable) for looks in (team, team_now))
     if win.is_empty:
         gain = np.zeros(n_b * n_m)
     else:
