@@ -131,12 +131,12 @@ class Grid:
 
     def clip_xy(self, xy: np.ndarray) -> np.ndarray:
         """Clip points to the map (to the closed range of cell centres), shape ``(..., 2)``."""
-        xy = np.asarray(xy, dtype=float)
         half = 0.5 * self.cell_m
-        out = np.empty_like(xy)
-        out[..., 0] = np.clip(xy[..., 0], half, self.width_m - half)
-        out[..., 1] = np.clip(xy[..., 1], half, self.height_m - half)
-        return out
+        # np.clip's per-column bounds as one pair of ufuncs over both columns (the same
+        # comparisons, NaN passed through as np.clip does; a few microseconds less per call)
+        lo = np.array([half, half])
+        hi = np.array([self.width_m - half, self.height_m - half])
+        return np.minimum(np.maximum(np.asarray(xy, dtype=float), lo), hi)
 
     def window(self, center_xy: np.ndarray | tuple[float, float], radius_m: float) -> Window:
         """Block of cells whose centres may lie within ``radius_m`` of ``center_xy``.

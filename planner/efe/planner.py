@@ -90,6 +90,10 @@ class EfePlanner:
         #: staying (a plan that holds a target is one of them)
         self._later = np.vstack([np.column_stack([np.cos(later), np.sin(later)]), [0.0, 0.0]])
         self.weights = Weights.of(self.options.priority, self.options.horizon_weight)
+        # the steps' weights gamma^(d-1), normalised to sum to 1: a plan's value is on the
+        # scale of the one-step rule's, against which the horizon term was set
+        steps = self.options.discount ** np.arange(self.options.depth)
+        self._step_weights = steps / steps.sum()
         self._heading = Headings()
         self._grid: Grid | None = None
         self._lattice: FootprintLattice | None = None
@@ -177,13 +181,20 @@ class EfePlanner:
         return self._context().tick + 1
 
     # ----------------------------------------------------------------- scores
+    @staticmethod
+    def _others_known(xy: np.ndarray, agent: int) -> np.ndarray:
+        """Which rows of ``xy`` (one per agent, NaN where unknown) are other agents'
+        known points: a mask, shape (n,), that keeps the rows' order."""
+        known = np.isfinite(xy).all(axis=1)
+        known[agent] = False
+        return known
+
     def clearance(self, agent: int, position_xy: np.ndarray, step_m: float) -> np.ndarray:
         """Per policy, the least distance from its step to another agent [m], shape (P,).
 
         ``+inf`` when the agent is alone (or the others' positions are unknown).
         """
-        others = np.delete(self._positions, agent, axis=0)
-        others = others[np.all(np.isfinite(others), axis=1)]
+        others = self._positions[self._others_known(self._positions, agent)]
         if others.size == 0:
             return np.full(len(self._directions), np.inf)
         if self.compiled:
@@ -339,8 +350,7 @@ class EfePlanner:
         if not agent.radius_m > 0:  # a blind sensor: nothing to expect
             return position_xy.copy()
         k_agent = agent.index
-        others = np.delete(self._next_nadir, k_agent, axis=0)
-        others = others[np.all(np.isfinite(others), axis=1)]
+        others = self._next_nadir[self._others_known(self._next_nadir, k_agent)]
         nadirs = self._grid_of().clip_xy(position_xy + self.policies(step))
         g, _, _ = self._scored(position_xy, agent.radius_m, step, others, nadirs)
         g = self._rule_out(k_agent, position_xy, step, g, nadirs)
@@ -396,10 +406,7 @@ class EfePlanner:
         memory = self.memory_for(radius)
         now = ctx.tick + 1
         assert self._coarse is not None
-        # the steps' weights gamma^(d-1), normalised to sum to 1: a plan's value is on the
-        # scale of the one-step rule's, against which the horizon term was set
-        steps = opts.discount ** np.arange(opts.depth)
-        steps = steps / steps.sum()
+        steps = self._step_weights
         w = self.weights
         ahead = horizon_ahead(ctx, nadirs, radius, agent.position_xy, now, w.horizon)
         branches = Branches.start(
