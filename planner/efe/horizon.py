@@ -119,18 +119,42 @@ def future_value_compiled(
     goals, value = value_field(ctx, radius_m, now)
     gx, gy = _goal_xy(ctx, goals)
     length = float(ctx.options.horizon_fraction * radius_m)
-    share = len(ctx.team()) > 1
-    if share:
-        d_all, nearest = _team_split(ctx, goals)
-    else:
-        d_all, nearest = np.zeros((value.size, 0)), value
+    val, lnv = _goal_values(ctx, goals, value, length, position_xy)
     out = np.empty(len(nadirs))
     load_kernels().horizon(
         np.ascontiguousarray(nadirs[:, 0]), np.ascontiguousarray(nadirs[:, 1]),
-        gx, gy, value, d_all, nearest, share,
-        float(position_xy[0]), float(position_xy[1]), length, out,
+        gx, gy, val, lnv, length, out,
     )  # fmt: skip
     return out
+
+
+def _goal_values(
+    ctx: TickContext, goals: np.ndarray, value: np.ndarray, length: float, position_xy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """An agent's (shared) value of every goal and its logarithm, shape (G,) each (cached
+    per view by the goals, ``L`` and the agent's position: every depth of its search asks
+    again; the share's denominators are cached by the goals and ``L`` alone)."""
+    px, py = float(position_xy[0]), float(position_xy[1])
+    key = ("goal values", id(goals), length, px, py)  # goals: an array the cache holds
+    cached = ctx.cache.get(key)
+    if cached is not None:
+        return cached
+    kernels = load_kernels()
+    gx, gy = _goal_xy(ctx, goals)
+    share = len(ctx.team()) > 1
+    if share:
+        d_all, nearest = _team_split(ctx, goals)
+        den_key = ("share denominators", id(goals), length)
+        den = ctx.cache.get(den_key)
+        if den is None:
+            den = ctx.cache[den_key] = np.empty(value.size)
+            kernels.share_denominators(d_all, nearest, length, den)
+    else:
+        den = nearest = value  # read only where shared
+    val, lnv = np.empty(value.size), np.empty(value.size)
+    kernels.goal_values(gx, gy, value, den, nearest, share, px, py, length, val, lnv)
+    cached = ctx.cache[key] = (val, lnv)
+    return cached
 
 
 def future_value_numpy(

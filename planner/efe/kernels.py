@@ -21,8 +21,12 @@ cells, i0, i1, j0, j1, out)``
     ``m_t`` above the floor (times the preference, outside): ``cells`` lists the map's
     cells above the floor (flat, row order; found once per view by numpy, shared by the
     agents), of which the kernel sums those in the window's rows ``[i0, i1)``.
-``horizon(nx, ny, gx, gy, value, d_all, nearest, share, px, py, length, out)``
-    the horizon term: the best goal's (shared) value discounted by its distance.
+``share_denominators(d_all, nearest, length, out)``
+    the denominators of the team's soft shares of the horizon's goals (once per view).
+``goal_values(gx, gy, value, den, nearest, share, px, py, length, val, lnv)``
+    one agent's (shared) value of every goal and its logarithm (once per agent and tick).
+``horizon(nx, ny, gx, gy, val, lnv, length, out)``
+    the horizon term: the best goal's value discounted by its distance.
 ``branch_moves(here, moves, lo, x_hi, y_hi, cell, rows, cols, window_radius, team,
 team_now, reachable2, nadirs, near, near_now, bounds)``
     a search's kept branches moved by every later move, their window and the
@@ -68,6 +72,11 @@ policies x 317 lattice samples, ~4 team-mates within reach, ~500 cells above the
 - *The horizon term's maximum* ``max_g V_g exp(-d_g / L)`` is that of
   ``ln V_g - d_g / L``: one logarithm per goal, a square root per (policy, goal), one
   exponential per policy (of the best goal, as the oracle computes it).
+- *The goals' shares once.* The soft split's denominators depend on the team only, so
+  they are computed once per view (:func:`share_denominators`), and an agent's value of
+  every goal once per tick (:func:`goal_values`), not at each of the three depths of
+  its search: the split was two thirds of the term's time (41 of 64 us per call on
+  ``paper-swarm``: 345 goals x 10 agents).
 
 Results equal the oracle's up to the last bits (sums in the same order, products and
 logarithms rearranged as above; the measured worst relative difference on the tests'
@@ -99,10 +108,12 @@ __all__ = [
     "branch_moves",
     "clearance",
     "epistemic",
+    "goal_values",
     "horizon",
     "learn_visibility",
     "pragmatic",
     "predictive_table",
+    "share_denominators",
     "warm_up",
 ]
 
@@ -379,31 +390,48 @@ def pragmatic(
 
 
 @njit(**JIT)
-def horizon(nx, ny, gx, gy, value, d_all, nearest, share, px, py, length, out):
-    """``max_g V'_g exp(-d(x_u, g) / L)`` of every policy, into ``out`` (shape (P,)).
-
-    ``V'_g = V_g exp(-(d_self,g - nearest_g) / L) / sum_a exp(-(d_all[g, a] -
-    nearest_g) / L)`` when ``share`` (the soft nearest-agent split; ``d_all`` (G, n) the
-    goals' distances to the team members, ``nearest`` the least per goal), else ``V_g``;
-    ``(px, py)`` the agent's position [m].
-    """
-    n_goal = value.size
-    n_pol = nx.size
+def share_denominators(d_all, nearest, length, out):
+    """``sum_a exp(-(d_all[g, a] - nearest_g) / L)`` of every goal ``g``, into ``out``
+    (shape (G,)): the denominator of every agent's soft share of the goal (``d_all``
+    (G, n) the goals' distances to the team members [m], ``nearest`` the least per goal,
+    ``length`` ``L`` [m]); the same for every agent of a view."""
     n_team = d_all.shape[1]
-    val = np.empty(n_goal)
-    lnv = np.empty(n_goal)
-    for g in range(n_goal):
+    for g in range(d_all.shape[0]):
+        den = 0.0
+        for a in range(n_team):
+            den += poly_exp(-(d_all[g, a] - nearest[g]) / length)
+        out[g] = den
+
+
+@njit(**JIT)
+def goal_values(gx, gy, value, den, nearest, share, px, py, length, val, lnv):
+    """One agent's value of every goal, ``V'_g``, into ``val``, and ``ln V'_g`` (``-inf``
+    where it is 0) into ``lnv``.
+
+    ``V'_g = V_g exp(-(d_self,g - nearest_g) / L) / den_g`` when ``share`` (the soft
+    nearest-agent split; ``den`` from :func:`share_denominators`, ``d_self,g`` the
+    distance from the agent's position ``(px, py)`` [m]), else ``V_g``.
+    """
+    for g in range(value.size):
         v = value[g]
         if share:
             dx = gx[g] - px
             dy = gy[g] - py
             d_self = np.sqrt(dx * dx + dy * dy)
-            den = 0.0
-            for a in range(n_team):
-                den += poly_exp(-(d_all[g, a] - nearest[g]) / length)
-            v = v * (poly_exp(-(d_self - nearest[g]) / length) / den)
+            v = v * (poly_exp(-(d_self - nearest[g]) / length) / den[g])
         val[g] = v
         lnv[g] = poly_log0(v) if v > 0.0 else -np.inf
+
+
+@njit(**JIT)
+def horizon(nx, ny, gx, gy, val, lnv, length, out):
+    """``max_g V'_g exp(-d(x_u, g) / L)`` of every policy, into ``out`` (shape (P,)).
+
+    ``val`` and ``lnv``: the agent's value of every goal and its logarithm
+    (:func:`goal_values`).
+    """
+    n_goal = val.size
+    n_pol = nx.size
     best = np.full(n_pol, -np.inf)
     arg = np.full(n_pol, -1, np.int64)
     inv_l = 1.0 / length
@@ -569,7 +597,9 @@ def warm_up() -> None:
     epistemic(v1, v1, kvec, 1.0, 1.0, ro(table), vis, True, mates, seen, 1.0, out)
     cells = np.zeros(2, dtype=np.int64)
     pragmatic(v1, v1, 1.0, 1.0, ro(z), last, vis, True, alpha, 2, mates, cells, 0, 2, 0, 4, out)
-    horizon(v1, v1, v1, v1, v1, np.ones((3, 2)), v1, True, 0.0, 0.0, 1.0, out)
+    share_denominators(np.ones((3, 2)), v1, 1.0, out)
+    goal_values(v1, v1, v1, v1, v1, True, 0.0, 0.0, 1.0, out, out.copy())
+    horizon(v1, v1, v1, v1, v1, v1, 1.0, out)
     clearance(v1, v1, 0.0, 0.0, np.zeros((3, 2)), v1, out)
     xy = np.zeros((3, 2))
     flags = np.zeros(3, dtype=np.bool_)
