@@ -241,6 +241,8 @@ def branch_moves_numpy(
     return nadirs, win, mates, mates_now
 
 
+# The same signature as branch_moves_numpy on purpose: two implementations of one
+# contract, the numpy one the oracle of this one.
 def branch_moves_compiled(
     grid: Grid,
     here: np.ndarray,
