@@ -215,3 +215,24 @@ def test_compiled_and_numpy_planners_fly_the_same_mission() -> None:
             outs.append(team.tick(obs).waypoints)
         np.testing.assert_array_equal(outs[0], outs[1])
         pos = pos + np.clip(outs[0] - pos, -6.0, 6.0)
+
+
+def test_the_predictive_table_is_the_per_sample_expression_per_cell() -> None:
+    """Every cell's ``p = (1 + alpha (m_t - m_f)) / 2``, ``alpha`` by the cell's age at
+    ``now`` (never-seen cells and ages beyond the table clamp as the kernels do), the
+    same bits as the expression in numpy; cached until the map's tick moves on."""
+    rng = np.random.default_rng(5)
+    planner, _grid, _positions, _radius = _random_case(rng)
+    ctx = planner._context()
+    m_t, m_f, last = ctx.grids()
+    now, memory = ctx.tick + 1, 7.5
+    table = ctx.predictive_table(now, memory)
+    alpha = ctx.alpha_table(now, memory)
+    age = np.clip(now - last, 0, alpha.size - 1)
+    expected = 0.5 * (1.0 + alpha[age] * (m_t - m_f))
+    np.testing.assert_array_equal(table, expected)
+    assert not table.flags.writeable
+    assert ctx.predictive_table(now, memory) is table
+    assert ctx.predictive_table(now, 2.0 * memory) is not table
+    ctx.evidence._map.tick += 1  # the map moved on under the same view: read it again
+    assert ctx.predictive_table(now, memory) is not table

@@ -48,20 +48,22 @@ class TickContext:
 
     def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The map's ``m_t``, ``m_f`` and ``last_seen`` (read-only views, taken once per
-        view: every read of the map makes a new view)."""
-        grids = self.cache.get(("grids",))
+        map state: every read of the map makes a new view)."""
+        evidence = self.evidence
+        key = ("grids", evidence.tick)  # the map's tick: a map updated since is read again
+        grids = self.cache.get(key)
         if grids is None:
-            evidence = self.evidence
-            grids = self.cache[("grids",)] = (evidence.m_t, evidence.m_f, evidence.last_seen)
+            grids = self.cache[key] = (evidence.m_t, evidence.m_f, evidence.last_seen)
         return grids
 
     def cells_above_floor(self) -> np.ndarray:
         """Flat indices (row order) of the map's cells with ``m_t`` above the floor of the
-        pragmatic sum, int64 (found once per view and shared by the agents)."""
-        cells = self.cache.get(("floor",))
+        pragmatic sum, int64 (found once per map state and shared by the agents)."""
+        key = ("floor", self.evidence.tick)
+        cells = self.cache.get(key)
         if cells is None:
             m_t = self.grids()[0]
-            cells = self.cache[("floor",)] = np.flatnonzero(m_t.ravel() > MT_FLOOR)
+            cells = self.cache[key] = np.flatnonzero(m_t.ravel() > MT_FLOOR)
         return cells
 
     def alpha_table(self, now: int, memory: float) -> np.ndarray:
@@ -74,9 +76,9 @@ class TickContext:
 
     def predictive_table(self, now: int, memory: float) -> np.ndarray:
         """Every cell's predictive probability of a detection at tick ``now`` under the
-        retention of ``memory`` ticks [-], the map's shape (read-only; cached per tick
-        and ``T``, see :func:`uavsim.planner.efe.kernels.predictive_table`)."""
-        key = ("predictive", now, memory)
+        retention of ``memory`` ticks [-], the map's shape (read-only; cached per map
+        state, tick and ``T``, see :func:`uavsim.planner.efe.kernels.predictive_table`)."""
+        key = ("predictive", self.evidence.tick, now, memory)
         table = self.cache.get(key)
         if table is None:
             m_t, m_f, last_seen = self.grids()
