@@ -234,5 +234,40 @@ def test_the_predictive_table_is_the_per_sample_expression_per_cell() -> None:
     assert not table.flags.writeable
     assert ctx.predictive_table(now, memory) is table
     assert ctx.predictive_table(now, 2.0 * memory) is not table
+    grids, cells = ctx.grids(), ctx.cells_above_floor()
+    assert ctx.grids() is grids and ctx.cells_above_floor() is cells
     ctx.evidence._map.tick += 1  # the map moved on under the same view: read it again
     assert ctx.predictive_table(now, memory) is not table
+    assert ctx.grids() is not grids and ctx.cells_above_floor() is not cells
+
+
+def test_agents_of_other_radii_in_one_view_get_their_own_cached_terms() -> None:
+    """Agents of different sensor radii (other horizon fields, lengths and goal values)
+    and places scored in turn in one view, each twice: every compiled horizon term, with
+    the view's caches filled by the others, equals the numpy oracle's on an empty cache."""
+    rng = np.random.default_rng(8)
+    planner, grid, positions, radius = _random_case(rng)
+    while len(positions) < 3:  # a team: the goals are shared, their values depend on L
+        planner, grid, positions, radius = _random_case(rng)
+    p0 = grid.clip_xy(positions[0])
+    p1 = grid.clip_xy(positions[0] + np.array([9.0, -6.0]))
+    # the same field (stride r / 4 and reach in whole cells) at another length L
+    stride = max(1, round(0.25 * radius / grid.cell_m))
+    longer = (int(radius // (stride * grid.cell_m)) + 0.5) * stride * grid.cell_m
+    assert max(1, round(0.25 * longer / grid.cell_m)) == stride and longer > radius
+    # other places, other strides, and the same place and field at another length
+    cases = [(p0, radius), (p1, 1.7 * radius), (p0, longer), (p1, radius)]
+    ctx = planner._context()
+    planner.compiled = True
+    fast = [
+        planner.future_value(grid.clip_xy(p + planner.policies(0.5 * r)), r, p, planner.now)
+        for _ in range(2)
+        for p, r in cases
+    ]
+    planner.compiled = False
+    for k, (p, r) in enumerate(cases):
+        ctx.cache.clear()
+        slow = planner.future_value(grid.clip_xy(p + planner.policies(0.5 * r)), r, p, planner.now)
+        for got in (fast[k], fast[k + len(cases)]):
+            np.testing.assert_allclose(got, slow, rtol=RTOL, atol=0.0, err_msg=f"case {k}")
+    planner.compiled = True

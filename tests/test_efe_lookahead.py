@@ -187,3 +187,33 @@ def test_compiled_branch_moves_equal_the_numpy_ones() -> None:
         np.testing.assert_array_equal(fast[3], slow[3])
         cases += int(not slow[1].is_empty) + int(0 < len(slow[2]) < len(team))
     assert cases > 20  # windows found and looks filtered, not only the trivial answers
+
+
+@pytest.mark.parametrize(
+    "grid",
+    [Grid(rows=1, cols=40, cell_m=1.0), Grid(rows=30, cols=1, cell_m=2.5), Grid(20, 30, 1)],
+)
+def test_compiled_branch_moves_equal_the_numpy_ones_at_the_edges(grid: Grid) -> None:
+    """One-row and one-column maps, an integer cell size, no branch, no move, a NaN end
+    (no window, NaN nadirs), read-only team-mates: the same answers either way."""
+    from uavsim.planner.efe.lookahead import branch_moves_compiled, branch_moves_numpy
+
+    rng = np.random.default_rng(4)
+    size = np.array([grid.width_m, grid.height_m])
+    team = rng.uniform(0.0, 1.0, (5, 2)) * size
+    team.flags.writeable = False
+    moves = np.array([[3.0, 0.0], [0.0, -3.0], [0.0, 0.0]])
+    heres = [
+        rng.uniform(-2.0, 1.0, (4, 2)) * size,
+        np.zeros((0, 2)),
+        np.array([[np.nan, 1.0], [0.5, 0.5]]),
+        np.array([[np.nan, np.nan]]),
+    ]
+    for here in heres:
+        for mv in (moves, np.zeros((0, 2))):
+            fast = branch_moves_compiled(grid, here, mv, 2.0, 3.0, team, team[:2])
+            slow = branch_moves_numpy(grid, here, mv, 2.0, 3.0, team, team[:2])
+            np.testing.assert_array_equal(fast[0], slow[0])
+            assert fast[1] == slow[1] or (fast[1].is_empty and slow[1].is_empty)
+            for a, b in zip(fast[2:], slow[2:], strict=True):
+                np.testing.assert_array_equal(a, b)

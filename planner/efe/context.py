@@ -50,7 +50,7 @@ class TickContext:
         """The map's ``m_t``, ``m_f`` and ``last_seen`` (read-only views, taken once per
         map state: every read of the map makes a new view)."""
         evidence = self.evidence
-        key = ("grids", evidence.tick)  # the map's tick: a map updated since is read again
+        key = ("grids", evidence.tick)  # a map whose tick moved on is read again
         grids = self.cache.get(key)
         if grids is None:
             grids = self.cache[key] = (evidence.m_t, evidence.m_f, evidence.last_seen)

@@ -458,6 +458,18 @@ def horizon(nx, ny, gx, gy, val, lnv, length, out):
             out[p] = val[g] * poly_exp(-np.sqrt(dx * dx + dy * dy) / length)
 
 
+@njit(**INLINE)
+def _near_any(looks, here, reachable2, out):
+    """Whether each look is closer than ``sqrt(reachable2)`` to one of ``here``."""
+    for m in range(looks.shape[0]):
+        hit = False
+        for b in range(here.shape[0]):
+            dx = looks[m, 0] - here[b, 0]
+            dy = looks[m, 1] - here[b, 1]
+            hit |= dx * dx + dy * dy < reachable2
+        out[m] = hit
+
+
 @njit(**JIT)
 def branch_moves(
     here, moves, lo, x_hi, y_hi, cell, rows, cols, window_radius, team, team_now,
@@ -469,24 +481,25 @@ def branch_moves(
     window is empty); whether each look of ``team`` and ``team_now`` is closer than
     ``sqrt(reachable2)`` to one of ``here``, into ``near`` and ``near_now``. The
     operations of ``Grid.clip_xy``, ``Grid.bounding_window_of`` and the look filter of
-    :func:`uavsim.planner.efe.lookahead.branch_moves_numpy`, in their order."""
+    :func:`uavsim.planner.efe.lookahead.branch_moves_numpy`, in their order, with numpy's
+    ``maximum``/``minimum`` (a NaN end gives NaN nadirs and no window, as there)."""
     n_b = here.shape[0]
     n_m = moves.shape[0]
     for b in range(n_b):
         for k in range(n_m):
             x = here[b, 0] + moves[k, 0]
             y = here[b, 1] + moves[k, 1]
-            nadirs[b * n_m + k, 0] = min(max(x, lo), x_hi)
-            nadirs[b * n_m + k, 1] = min(max(y, lo), y_hi)
+            nadirs[b * n_m + k, 0] = np.minimum(np.maximum(x, lo), x_hi)
+            nadirs[b * n_m + k, 1] = np.minimum(np.maximum(y, lo), y_hi)
     found = False
     i_lo, i_hi, j_lo, j_hi = 0.0, 0.0, 0.0, 0.0
     for b in range(n_b):
         x = here[b, 0]
         y = here[b, 1]
-        j0 = max(0.0, np.ceil((x - window_radius) / cell - 0.5))
-        j1 = min(float(cols), np.floor((x + window_radius) / cell - 0.5) + 1)
-        i0 = max(0.0, np.ceil((y - window_radius) / cell - 0.5))
-        i1 = min(float(rows), np.floor((y + window_radius) / cell - 0.5) + 1)
+        j0 = np.maximum(0.0, np.ceil((x - window_radius) / cell - 0.5))
+        j1 = np.minimum(float(cols), np.floor((x + window_radius) / cell - 0.5) + 1)
+        i0 = np.maximum(0.0, np.ceil((y - window_radius) / cell - 0.5))
+        i1 = np.minimum(float(rows), np.floor((y + window_radius) / cell - 0.5) + 1)
         if i1 > i0 and j1 > j0:
             if not found:
                 i_lo, i_hi, j_lo, j_hi = i0, i1, j0, j1
@@ -500,14 +513,8 @@ def branch_moves(
     bounds[1] = np.int64(i_hi)
     bounds[2] = np.int64(j_lo)
     bounds[3] = np.int64(j_hi)
-    for looks, out in ((team, near), (team_now, near_now)):
-        for m in range(looks.shape[0]):
-            hit = False
-            for b in range(n_b):
-                dx = looks[m, 0] - here[b, 0]
-                dy = looks[m, 1] - here[b, 1]
-                hit |= dx * dx + dy * dy < reachable2
-            out[m] = hit
+    _near_any(team, here, reachable2, near)
+    _near_any(team_now, here, reachable2, near_now)
 
 
 @njit(**JIT)

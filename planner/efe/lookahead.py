@@ -197,6 +197,13 @@ def _within(looks: np.ndarray, heres: np.ndarray, distance_m: float) -> np.ndarr
     return looks[np.any(d2 < distance_m * distance_m, axis=1)]
 
 
+def _writable(xy: np.ndarray) -> np.ndarray:
+    """``xy`` as a writable C-contiguous float array (a copy only when it is not one):
+    one argument type for the kernel."""
+    xy = np.ascontiguousarray(xy, dtype=float)
+    return xy if xy.flags.writeable else xy.copy()
+
+
 def branch_moves_numpy(
     grid: Grid,
     here: np.ndarray,
@@ -262,10 +269,10 @@ def branch_moves_compiled(
     half = 0.5 * grid.cell_m
     reachable = 2.0 * radius_m + reach
     load_kernels().branch_moves(
-        np.ascontiguousarray(here), np.ascontiguousarray(moves, dtype=float),
-        half, grid.width_m - half, grid.height_m - half, grid.cell_m, grid.rows, grid.cols,
-        reach + radius_m, np.ascontiguousarray(team, dtype=float),
-        np.ascontiguousarray(team_now, dtype=float), reachable * reachable,
+        _writable(here), _writable(moves),
+        half, grid.width_m - half, grid.height_m - half, float(grid.cell_m), grid.rows,
+        grid.cols, reach + radius_m, _writable(team), _writable(team_now),
+        reachable * reachable,
         nadirs, near, near_now, bounds,
     )  # fmt: skip
     i0, i1, j0, j1 = bounds.tolist()
