@@ -271,3 +271,25 @@ def test_agents_of_other_radii_in_one_view_get_their_own_cached_terms() -> None:
         for got in (fast[k], fast[k + len(cases)]):
             np.testing.assert_allclose(got, slow, rtol=RTOL, atol=0.0, err_msg=f"case {k}")
     planner.compiled = True
+
+
+def test_a_map_too_narrow_for_a_horizon_goal_flies_the_same_both_ways() -> None:
+    """On a one-row map the horizon's coarse lattice has no goal: the term is 0, and the
+    numpy oracle flies the compiled planner's waypoints (it used to fail on the empty
+    maximum)."""
+    from team import Team
+
+    grid = Grid(rows=1, cols=120, cell_m=1.0)
+    fast, slow = EfePlanner(), EfePlanner()
+    slow.compiled = False
+    teams = [Team(grid, p, 2, min_separation_m=4.0) for p in (fast, slow)]
+    pos = np.array([[10.0, 0.5], [90.0, 0.5]])
+    for _ in range(6):
+        outs = []
+        for team in teams:
+            obs = [(p, observation_scores(grid, SENSOR, p, 12.0)) for p in pos]
+            outs.append(team.tick(obs).waypoints)
+        np.testing.assert_array_equal(outs[0], outs[1])
+        pos = pos + np.clip(outs[0] - pos, -6.0, 6.0)
+    nadirs = grid.clip_xy(pos[0] + fast.policies(6.0))
+    assert np.all(fast.future_value(nadirs, 12.0, pos[0], fast.now) == 0.0)

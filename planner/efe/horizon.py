@@ -162,6 +162,8 @@ def future_value_numpy(
 ) -> np.ndarray:
     """:func:`future_value` in plain numpy (the oracle)."""
     goals, value = value_field(ctx, radius_m, now)
+    if not value.size:  # a map narrower than the lattice's first row or column: no goal
+        return np.zeros(len(nadirs))
     length = ctx.options.horizon_fraction * radius_m
     team = ctx.team()
     d_self = np.hypot(*(goals - position_xy).T)
