@@ -198,23 +198,32 @@ def test_lattice_cache_does_not_grow_with_a_wavering_radius() -> None:
         np.testing.assert_array_equal(a, b)
 
 
-def test_compiled_and_numpy_planners_fly_the_same_mission() -> None:
-    """Five agents on a 120 x 100 m map for 40 ticks: the compiled planner and the numpy
-    oracle choose the same waypoints at every tick."""
+def _fly_compiled_and_numpy(
+    grid: Grid, pos: np.ndarray, radius: float, separation: float, ticks: int
+) -> tuple[EfePlanner, np.ndarray]:
+    """A team at ``pos`` planned by the compiled planner and by the numpy oracle for
+    ``ticks`` ticks (moving at most 6 m a tick): the same waypoints at every tick. The
+    compiled planner and the team's last positions."""
     from team import Team
 
-    grid = Grid(rows=100, cols=120, cell_m=1.0)
     fast, slow = EfePlanner(), EfePlanner()
     slow.compiled = False
-    teams = [Team(grid, p, 5, min_separation_m=8.0) for p in (fast, slow)]
-    pos = np.array([[10.0, 10.0], [30.0, 80.0], [60.0, 50.0], [100.0, 20.0], [110.0, 90.0]])
-    for _ in range(40):
+    teams = [Team(grid, p, len(pos), min_separation_m=separation) for p in (fast, slow)]
+    for _ in range(ticks):
         outs = []
         for team in teams:
-            obs = [(p, observation_scores(grid, SENSOR, p, 15.0)) for p in pos]
+            obs = [(p, observation_scores(grid, SENSOR, p, radius)) for p in pos]
             outs.append(team.tick(obs).waypoints)
         np.testing.assert_array_equal(outs[0], outs[1])
         pos = pos + np.clip(outs[0] - pos, -6.0, 6.0)
+    return fast, pos
+
+
+def test_compiled_and_numpy_planners_fly_the_same_mission() -> None:
+    """Five agents on a 120 x 100 m map for 40 ticks: the compiled planner and the numpy
+    oracle choose the same waypoints at every tick."""
+    pos = np.array([[10.0, 10.0], [30.0, 80.0], [60.0, 50.0], [100.0, 20.0], [110.0, 90.0]])
+    _fly_compiled_and_numpy(Grid(rows=100, cols=120, cell_m=1.0), pos, 15.0, 8.0, 40)
 
 
 def test_the_predictive_table_is_the_per_sample_expression_per_cell() -> None:
@@ -277,19 +286,8 @@ def test_a_map_too_narrow_for_a_horizon_goal_flies_the_same_both_ways() -> None:
     """On a one-row map the horizon's coarse lattice has no goal: the term is 0, and the
     numpy oracle flies the compiled planner's waypoints (it used to fail on the empty
     maximum)."""
-    from team import Team
-
     grid = Grid(rows=1, cols=120, cell_m=1.0)
-    fast, slow = EfePlanner(), EfePlanner()
-    slow.compiled = False
-    teams = [Team(grid, p, 2, min_separation_m=4.0) for p in (fast, slow)]
-    pos = np.array([[10.0, 0.5], [90.0, 0.5]])
-    for _ in range(6):
-        outs = []
-        for team in teams:
-            obs = [(p, observation_scores(grid, SENSOR, p, 12.0)) for p in pos]
-            outs.append(team.tick(obs).waypoints)
-        np.testing.assert_array_equal(outs[0], outs[1])
-        pos = pos + np.clip(outs[0] - pos, -6.0, 6.0)
+    start = np.array([[10.0, 0.5], [90.0, 0.5]])
+    fast, pos = _fly_compiled_and_numpy(grid, start, 12.0, 4.0, 6)
     nadirs = grid.clip_xy(pos[0] + fast.policies(6.0))
     assert np.all(fast.future_value(nadirs, 12.0, pos[0], fast.now) == 0.0)

@@ -18,7 +18,7 @@ from test_efe import Setup
 
 from uavsim.models.grid import Grid
 from uavsim.planner.efe import EfePlanner
-from uavsim.planner.efe.lookahead import Weights
+from uavsim.planner.efe.lookahead import Weights, branch_moves_compiled, branch_moves_numpy
 
 
 def h_b(p: float) -> float:
@@ -158,12 +158,21 @@ def test_depth_1_is_the_one_step_rule() -> None:
     assert len(t.planner.plan_of(0)) == 1
 
 
+def _same_branch_moves(grid: Grid, *args: object) -> tuple:
+    """:func:`branch_moves_compiled` and :func:`branch_moves_numpy` of ``args`` agree
+    exactly (an empty window may have other bounds); the numpy answer."""
+    fast = branch_moves_compiled(grid, *args)  # type: ignore[arg-type]
+    slow = branch_moves_numpy(grid, *args)  # type: ignore[arg-type]
+    assert fast[1] == slow[1] or (fast[1].is_empty and slow[1].is_empty)
+    for a, b in zip((fast[0], *fast[2:]), (slow[0], *slow[2:]), strict=True):
+        np.testing.assert_array_equal(a, b)
+    return slow
+
+
 def test_compiled_branch_moves_equal_the_numpy_ones() -> None:
     """The compiled bookkeeping of a depth (moved nadirs, one window, the looks within
     reach) equals the numpy statement exactly: branches inside, on the edges and off the
     map (an empty window), with and without team-mates."""
-    from uavsim.planner.efe.lookahead import branch_moves_compiled, branch_moves_numpy
-
     rng = np.random.default_rng(3)
     grid = Grid(rows=60, cols=90, cell_m=2.0)
     moves = 12.0 * np.column_stack(
@@ -179,12 +188,7 @@ def test_compiled_branch_moves_equal_the_numpy_ones() -> None:
         team_now = team[: len(team) // 2]
         radius = float(rng.uniform(3.0, 25.0))
         reach = float(np.max(np.hypot(*moves.T)))
-        fast = branch_moves_compiled(grid, here, moves, radius, reach, team, team_now)
-        slow = branch_moves_numpy(grid, here, moves, radius, reach, team, team_now)
-        np.testing.assert_array_equal(fast[0], slow[0])
-        assert fast[1] == slow[1] or (fast[1].is_empty and slow[1].is_empty)
-        np.testing.assert_array_equal(fast[2], slow[2])
-        np.testing.assert_array_equal(fast[3], slow[3])
+        slow = _same_branch_moves(grid, here, moves, radius, reach, team, team_now)
         cases += int(not slow[1].is_empty) + int(0 < len(slow[2]) < len(team))
     assert cases > 20  # windows found and looks filtered, not only the trivial answers
 
@@ -196,8 +200,6 @@ def test_compiled_branch_moves_equal_the_numpy_ones() -> None:
 def test_compiled_branch_moves_equal_the_numpy_ones_at_the_edges(grid: Grid) -> None:
     """One-row and one-column maps, an integer cell size, no branch, no move, a NaN end
     (no window, NaN nadirs), read-only team-mates: the same answers either way."""
-    from uavsim.planner.efe.lookahead import branch_moves_compiled, branch_moves_numpy
-
     rng = np.random.default_rng(4)
     size = np.array([grid.width_m, grid.height_m])
     team = rng.uniform(0.0, 1.0, (5, 2)) * size
@@ -211,9 +213,4 @@ def test_compiled_branch_moves_equal_the_numpy_ones_at_the_edges(grid: Grid) -> 
     ]
     for here in heres:
         for mv in (moves, np.zeros((0, 2))):
-            fast = branch_moves_compiled(grid, here, mv, 2.0, 3.0, team, team[:2])
-            slow = branch_moves_numpy(grid, here, mv, 2.0, 3.0, team, team[:2])
-            np.testing.assert_array_equal(fast[0], slow[0])
-            assert fast[1] == slow[1] or (fast[1].is_empty and slow[1].is_empty)
-            for a, b in zip(fast[2:], slow[2:], strict=True):
-                np.testing.assert_array_equal(a, b)
+            _same_branch_moves(grid, here, mv, 2.0, 3.0, team, team[:2])

@@ -86,7 +86,7 @@ class TickContext:
             alpha = self.alpha_table(now, memory)
             load_kernels().predictive_table(m_t, m_f, last_seen, alpha, now, table)
             table.flags.writeable = False
-            table = self.cache[key] = table
+            self.cache[key] = table
         return table
 
     def team(self) -> np.ndarray:

@@ -119,7 +119,7 @@ def future_value_compiled(
     goals, value = value_field(ctx, radius_m, now)
     gx, gy = _goal_xy(ctx, goals)
     length = float(ctx.options.horizon_fraction * radius_m)
-    val, lnv = _goal_values(ctx, goals, value, length, position_xy)
+    val, lnv = _goal_values(ctx, goals, value, gx, gy, length, position_xy)
     out = np.empty(len(nadirs))
     load_kernels().horizon(
         np.ascontiguousarray(nadirs[:, 0]), np.ascontiguousarray(nadirs[:, 1]),
@@ -129,18 +129,24 @@ def future_value_compiled(
 
 
 def _goal_values(
-    ctx: TickContext, goals: np.ndarray, value: np.ndarray, length: float, position_xy: np.ndarray
+    ctx: TickContext,
+    goals: np.ndarray,
+    value: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    length: float,
+    position_xy: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """An agent's (shared) value of every goal and its logarithm, shape (G,) each (cached
-    per view by the goals, ``L`` and the agent's position: every depth of its search asks
-    again; the share's denominators are cached by the goals and ``L`` alone)."""
+    """An agent's (shared) value of every goal and its logarithm, shape (G,) each
+    (``gx, gy``: the goals' coordinates, :func:`_goal_xy`; cached per view by the goals,
+    ``L`` and the agent's position: every depth of its search asks again; the share's
+    denominators are cached by the goals and ``L`` alone)."""
     px, py = float(position_xy[0]), float(position_xy[1])
     key = ("goal values", id(goals), length, px, py)  # goals: an array the cache holds
     cached = ctx.cache.get(key)
     if cached is not None:
         return cached
     kernels = load_kernels()
-    gx, gy = _goal_xy(ctx, goals)
     share = len(ctx.team()) > 1
     if share:
         d_all, nearest = _team_split(ctx, goals)

@@ -64,7 +64,7 @@ policies x 317 lattice samples, ~4 team-mates within reach, ~500 cells above the
   table of ``exp(-a / T)``, ``a = 0..now``, computed by numpy once per tick and radius.
 - *The predictive probability by table.* A sample's ``p = (1 + alpha (m_t - m_f)) / 2``
   is that of its cell: computed for every cell once per tick and retention
-  (:func:`predictive_table`, ~0.2 ms on the paper's map) instead of at every sample of
+  (:func:`predictive_table`, 0.2-0.4 ms on the paper's map) instead of at every sample of
   every call (some thirty calls per tick on ``paper-swarm``), the sample loop reads one
   array where it read four (``m_t``, ``m_f``, ``last_seen`` and the retention table).
   The same expression on the same operands: the same bits. Measured, ``epistemic``

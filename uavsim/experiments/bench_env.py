@@ -161,17 +161,19 @@ class TrainingCase:
         n_lanes, workers = TRAINING[case]
         config = TrainingConfig()
         spec = [[scenario]] * n_lanes
-        lanes = WorkerLanes(spec, config, workers) if workers else Lanes(spec, config)
-        if isinstance(lanes, Lanes):
-            lanes.warm_up()  # a run times no kernel loading (WorkerLanes warm up themselves)
-        self.lanes: Any = lanes
+        self.lanes: Any
+        #: in process (workers == 0, Lanes), the lanes' missions, here to read
+        self.missions: list[Any] = []
+        if workers:
+            self.lanes = WorkerLanes(spec, config, workers)  # warmed up as they start
+        else:
+            lanes = Lanes(spec, config)
+            lanes.warm_up()  # a run times no kernel loading
+            self.lanes = lanes
+            self.missions = [m for lane in lanes._missions for m in lane]
         self.n_lanes = n_lanes
         self.max_episode_steps = scenario.timing.n_ticks
         self.n_headings = config.n_headings
-        # in process (workers == 0, Lanes), the lanes' missions are here to read
-        self.missions = (
-            [m for lane in lanes._missions for m in lane] if isinstance(lanes, Lanes) else []
-        )
 
     def close(self) -> None:
         self.lanes.close()
