@@ -51,6 +51,12 @@ class EfeOptions:
     #: and the agent keeps its heading); ``1/2``: the unweighted sum; the default 0.7 leans to the
     #: targets.
     priority: float = 0.7
+    #: ``eta``, the strength of the habit of following a patrol tour [nats per waypoint step],
+    #: ``>= 0``: a first move's ``G`` grows by ``eta`` times its nadir's distance from the tour's
+    #: next waypoint, in steps (:mod:`uavsim.planner.efe.habit`); 0 (the default): no habit.
+    habit: float = 0.0
+    #: The tour of the habit: ``"partition"`` (a tile per agent) or ``"cyclic"`` (one tour).
+    habit_tour: str = "partition"
     #: ``H``, the moves of a plan [-], ``>= 1``; 1 is the one-step rule.
     depth: int = 3
     #: Branches kept at each depth of the search [-], ``>= 1``.
@@ -83,6 +89,11 @@ class EfeOptions:
         if not self.forgetting and self.memory_s is not None:
             raise ValueError("memory_s: has no effect with forgetting = false; remove one of them")
         check_bounds(self, horizon_weight=">= 0", horizon_fraction="> 0", horizon_memory_s="> 0")
+        check_bounds(self, habit=">= 0")
+        if self.habit_tour not in ("partition", "cyclic"):
+            raise ValueError(
+                f"habit_tour: must be 'partition' or 'cyclic', got {self.habit_tour!r}"
+            )
         if not 0.0 < self.discount <= 1.0:
             raise ValueError(f"discount: must be in (0, 1], got {self.discount!r}")
         if not 0.0 <= self.priority <= 1.0:

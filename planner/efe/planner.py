@@ -20,6 +20,7 @@ from uavsim.planner._headings import Headings
 from uavsim.planner.efe.compiled import load_kernels
 from uavsim.planner.efe.context import TickContext
 from uavsim.planner.efe.footprint import FootprintLattice, one_step
+from uavsim.planner.efe.habit import PatrolHabit
 from uavsim.planner.efe.horizon import future_value
 from uavsim.planner.efe.lookahead import Branches, Weights, extend, horizon_ahead, team_looks
 from uavsim.planner.efe.options import EfeOptions
@@ -107,6 +108,12 @@ class EfePlanner:
         self._min_separation = 0.0
         self._positions = np.zeros((0, 2))
         self._next_nadir = np.zeros((0, 2))
+        #: the habit of following a patrol tour (None: no habit, ``habit = 0``)
+        self.habit = (
+            PatrolHabit(self.options.habit, self.options.habit_tour)
+            if self.options.habit > 0
+            else None
+        )
         self.compiled = True
 
     def reset(self, grid: Grid, n_agents: int, rng: np.random.Generator) -> None:
@@ -120,6 +127,8 @@ class EfePlanner:
         self._next_nadir = np.full((n_agents, 2), np.nan)
         self._visibility = Visibility(grid)
         self._ctx = None
+        if self.habit is not None:
+            self.habit.reset(grid, n_agents, rng)
 
     # ----------------------------------------------------------------- read-outs
     @property
@@ -325,6 +334,8 @@ class EfePlanner:
             compiled=self.compiled,
         )
         self._heading.follow_routes(view)
+        if self.habit is not None:
+            self.habit.observe(view)
 
     def plan(self, view: PlannerView) -> np.ndarray:
         """The waypoint of each planned agent's policy of least expected free energy.
@@ -354,6 +365,8 @@ class EfePlanner:
         nadirs = self._grid_of().clip_xy(position_xy + self.policies(step))
         g, _, _ = self._scored(position_xy, agent.radius_m, step, others, nadirs)
         g = self._rule_out(k_agent, position_xy, step, g, nadirs)
+        if self.habit is not None:  # G - ln E (the habit's prior over policies)
+            g = g + self.habit.cost(k_agent, nadirs, step)
         paths = nadirs[:, None, :]
         if self.options.depth > 1 and np.any(np.isfinite(g)):
             g, paths = self._search(agent, nadirs, g)
