@@ -129,3 +129,22 @@ def test_a_sweep_draws_hold_against_idleness_per_scenario_with_a_point_per_arm(
     monkeypatch.undo()
     (path,) = write_trade_off_plots([r for r in rows if r["scenario"] == "town"], tmp_path)
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_failed_runs_are_said_on_stderr_even_when_quiet(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With ``--quiet`` nothing goes to stdout, but failed runs (left out of the table)
+    are one line on stderr and the exit status is 1."""
+    import uavsim.experiments.pareto as pareto_module
+
+    def failing(*args: object, **kwargs: object) -> pareto_module.ParetoResult:
+        return pareto_module.ParetoResult(tmp_path, (), "", 3)
+
+    monkeypatch.setattr(pareto_module, "run_pareto", failing)
+    assert main(["pareto", "quick", "--seeds", "1:2", "--out", str(tmp_path), "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.strip().splitlines() == [
+        f"uavsim: 3 run(s) failed, left out of the table (see {tmp_path}/*/runs/*/error.txt)"
+    ]

@@ -355,6 +355,8 @@ class EfePlanner:
         The first move of the best plan of ``depth`` moves
         (:mod:`uavsim.planner.efe.lookahead`), given the plans the agents before it
         committed this tick; the plan is kept (:meth:`plan_of`) for the agents after it.
+        With a habit (``habit > 0``) the first moves are ranked by ``G - ln E``
+        (:mod:`uavsim.planner.efe.habit`).
         """
         position_xy = agent.position_xy
         step = agent.step_m

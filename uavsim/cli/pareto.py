@@ -4,6 +4,7 @@ planner (CLI layer of :mod:`uavsim.experiments.pareto`)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from uavsim.cli._options import add_where, check_workers
@@ -98,6 +99,10 @@ def run_command(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"wrote {result.out_dir}/pareto.md, pareto.csv, pareto.png")
         print(result.table, end="")
-        if result.failed:
-            print(f"{result.failed} run(s) failed (see the sweeps' run folders)")
+    if result.failed:  # said even with --quiet: the table leaves those runs out
+        print(
+            f"uavsim: {result.failed} run(s) failed, left out of the table "
+            f"(see {result.out_dir}/*/runs/*/error.txt)",
+            file=sys.stderr,
+        )
     return 1 if result.failed else 0
