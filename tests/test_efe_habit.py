@@ -81,5 +81,6 @@ def test_no_habit_by_default_and_bad_habits_are_refused() -> None:
     assert EfePlanner().habit is None
     with pytest.raises(ValueError, match=r"^habit: must be >= 0"):
         EfePlanner(habit=-1.0)
-    with pytest.raises(ValueError, match=r"^habit_tour: must be 'partition' or 'cyclic'"):
+    refused = r"^habit_tour: must be one of partition, cyclic, got 'spiral'$"
+    with pytest.raises(ValueError, match=refused):
         EfePlanner(habit=1.0, habit_tour="spiral")

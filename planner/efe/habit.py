@@ -34,7 +34,10 @@ from uavsim.models.grid import Grid
 from uavsim.planner.patrol import CyclicPatrolPlanner, PartitionPatrolPlanner
 from uavsim.planner.protocol import PlannerView
 
-__all__ = ["PatrolHabit"]
+__all__ = ["TOURS", "PatrolHabit"]
+
+#: The patrols whose tour a habit can follow, by the name ``habit_tour`` takes.
+TOURS = {"partition": PartitionPatrolPlanner, "cyclic": CyclicPatrolPlanner}
 
 
 class PatrolHabit:
@@ -44,13 +47,13 @@ class PatrolHabit:
     ----------
     strength : float
         ``eta`` [nats per waypoint step], ``> 0``.
-    tour : {"partition", "cyclic"}
-        The patrol whose tour the habit follows.
+    tour : str
+        The patrol whose tour the habit follows, a key of :data:`TOURS`.
     """
 
     def __init__(self, strength: float, tour: str) -> None:
         self.strength = float(strength)
-        self._patrol = CyclicPatrolPlanner() if tour == "cyclic" else PartitionPatrolPlanner()
+        self._patrol = TOURS[tour]()
         self._waypoints = np.zeros((0, 2))
 
     def reset(self, grid: Grid, n_agents: int, rng: np.random.Generator) -> None:

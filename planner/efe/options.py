@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from uavsim.models.options import check_bounds
+from uavsim.models.options import check_bounds, check_choice
+from uavsim.planner.efe.habit import TOURS
 
 __all__ = ["EfeOptions"]
 
@@ -55,7 +56,8 @@ class EfeOptions:
     #: ``>= 0``: a first move's ``G`` grows by ``eta`` times its nadir's distance from the tour's
     #: next waypoint, in steps (:mod:`uavsim.planner.efe.habit`); 0 (the default): no habit.
     habit: float = 0.0
-    #: The tour of the habit: ``"partition"`` (a tile per agent) or ``"cyclic"`` (one tour).
+    #: The tour of the habit: ``"partition"`` (a tile per agent) or ``"cyclic"`` (one tour; the
+    #: names of :data:`uavsim.planner.efe.habit.TOURS`).
     habit_tour: str = "partition"
     #: ``H``, the moves of a plan [-], ``>= 1``; 1 is the one-step rule.
     depth: int = 3
@@ -90,10 +92,7 @@ class EfeOptions:
             raise ValueError("memory_s: has no effect with forgetting = false; remove one of them")
         check_bounds(self, horizon_weight=">= 0", horizon_fraction="> 0", horizon_memory_s="> 0")
         check_bounds(self, habit=">= 0")
-        if self.habit_tour not in ("partition", "cyclic"):
-            raise ValueError(
-                f"habit_tour: must be 'partition' or 'cyclic', got {self.habit_tour!r}"
-            )
+        check_choice(self, "habit_tour", tuple(TOURS))
         if not 0.0 < self.discount <= 1.0:
             raise ValueError(f"discount: must be in (0, 1], got {self.discount!r}")
         if not 0.0 <= self.priority <= 1.0:
