@@ -89,8 +89,7 @@ class ImportanceOptions:
     suspicion_gain: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (self.spacing_factor > 0 and math.isfinite(self.spacing_factor)):
-            raise ValueError(f"spacing_factor: must be > 0, got {self.spacing_factor!r}")
+        check_bounds(self, spacing_factor="finite > 0")
         check_bounds(self, detection_gain="finite >= 0", suspicion_gain="finite >= 0")
 
 

@@ -44,7 +44,6 @@ Pure numpy.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
@@ -52,6 +51,7 @@ from types import ModuleType
 import numpy as np
 
 from uavsim.models.grid import Grid
+from uavsim.models.options import check_bounds
 from uavsim.models.scene import OccluderSpec, footprint_mask
 
 __all__ = [
@@ -84,10 +84,7 @@ class PolicyObsParams:
             raise ValueError(f"local_px: must be an odd integer >= 3, got {self.local_px!r}")
         if not (isinstance(self.global_px, int) and self.global_px >= 2):
             raise ValueError(f"global_px: must be an integer >= 2, got {self.global_px!r}")
-        for name in ("local_radii", "stale_s", "speed_m_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be > 0, got {value!r}")
+        check_bounds(self, local_radii="finite > 0", stale_s="finite > 0", speed_m_s="finite > 0")
 
 
 def staleness(last_seen: np.ndarray, tick: int, dt_s: float, stale_s: float) -> np.ndarray:

@@ -153,7 +153,8 @@ def test_a_negative_altitude_reaches_its_check(
     out = tmp_path / "study"
     assert main(["sensor-study", *argv, "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == "uavsim: error: --altitudes: altitudes must be > 0 m, got -50 in '-50,100'"
+    wanted = "altitudes must be finite numbers > 0 m, got -50 in '-50,100'"
+    assert err == f"uavsim: error: --altitudes: {wanted}"
     assert not out.exists()
 
 

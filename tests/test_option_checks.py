@@ -7,7 +7,11 @@ from dataclasses import dataclass
 
 import pytest
 
+from uavsim.envs.observations import ObservationParams
+from uavsim.envs.training import TrainingConfig
 from uavsim.models.options import check_bounds, check_choice
+from uavsim.planner.importance import ImportanceOptions
+from uavsim.planner.policy_obs import PolicyObsParams
 from uavsim.scenario.reference import attribute_docs, field_comments
 
 
@@ -67,3 +71,19 @@ def test_field_comments_are_the_docs_of_the_fields_below_them() -> None:
         "count": "A count [-], on two lines.",
     }
     assert attribute_docs(_Table) == field_comments(_Table)  # no Attributes section
+
+
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [
+        (lambda: PolicyObsParams(stale_s=math.inf), "stale_s"),
+        (lambda: TrainingConfig(cell_m=math.inf), "cell_m"),
+        (lambda: ObservationParams(window_m=math.inf), "window_m"),
+        (lambda: ImportanceOptions(spacing_factor=math.inf), "spacing_factor"),
+    ],
+)
+def test_an_infinite_length_is_refused_in_words_that_say_so(build, message) -> None:
+    # these checks refused infinity before as well, but their message read "> 0"
+    with pytest.raises(ValueError) as caught:
+        build()
+    assert str(caught.value) == f"{message}: must be a finite number > 0, got inf"

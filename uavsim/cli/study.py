@@ -65,7 +65,9 @@ def parse_altitudes(text: str) -> list[float]:
         raise ConfigError(f"--altitudes: expected at least one altitude, got {text!r}")
     for value in values:
         if not (math.isfinite(value) and value > 0):
-            raise ConfigError(f"--altitudes: altitudes must be > 0 m, got {value:g} in {text!r}")
+            raise ConfigError(
+                f"--altitudes: altitudes must be finite numbers > 0 m, got {value:g} in {text!r}"
+            )
     return values
 
 

@@ -88,10 +88,10 @@ def config_from_args(args: argparse.Namespace) -> TuneConfig:
         )
     params = VEHICLES[args.vehicle]
     if not (math.isfinite(args.altitude) and args.altitude > 0):
-        raise ConfigError(f"--altitude must be > 0 m, got {args.altitude}")
+        raise ConfigError(f"--altitude must be a finite number > 0 m, got {args.altitude}")
     step = args.step if args.step is not None else (50.0 if args.vehicle == "recon" else 1.0)
     if not (math.isfinite(step) and step > 0):
-        raise ConfigError(f"--step must be > 0 m, got {step}")
+        raise ConfigError(f"--step must be a finite number > 0 m, got {step}")
     if step / 10.0 >= args.altitude:
         raise ConfigError(f"--altitude {args.altitude} m too low for the altitude step")
     if not (math.isfinite(args.wind) and args.wind >= 0):

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavsim.models.grid import Grid
+from uavsim.models.options import check_bounds
 
 __all__ = [
     "CHANNELS",
@@ -84,8 +85,8 @@ class ObservationParams:
         size = self.size_px
         if isinstance(size, bool) or not isinstance(size, int) or size < 8:
             raise ValueError(f"obs_size: must be an integer >= 8, got {size!r}")
-        if self.window_m is not None and not (math.isfinite(self.window_m) and self.window_m > 0):
-            raise ValueError(f"window_m: must be > 0, got {self.window_m!r}")
+        if self.window_m is not None:
+            check_bounds(self, window_m="finite > 0")
         if self.dtype not in ("float32", "uint8"):
             raise ValueError(f"obs_dtype: must be 'float32' or 'uint8', got {self.dtype!r}")
 

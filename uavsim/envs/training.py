@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from uavsim.models.grid import Grid
+from uavsim.models.options import check_bounds
 from uavsim.models.quadrotor import VEHICLES
 from uavsim.planner._policy_obs_kernels import mark
 from uavsim.planner.efe import EfePlanner
@@ -87,8 +88,7 @@ class TrainingConfig:
     reward: str = "refresh"
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.cell_m) and self.cell_m > 0):
-            raise ValueError(f"cell_m: must be > 0, got {self.cell_m!r}")
+        check_bounds(self, cell_m="finite > 0")
         if not (isinstance(self.n_headings, int) and self.n_headings >= 2):
             raise ValueError(f"n_headings: must be an integer >= 2, got {self.n_headings!r}")
         if self.reward not in ("unmonitored", "refresh"):

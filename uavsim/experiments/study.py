@@ -128,7 +128,7 @@ def run_study(
         raise ConfigError("--altitudes: at least one altitude is needed")
     for h in altitudes_m:
         if not (h > 0 and math.isfinite(h)):
-            raise ConfigError(f"--altitudes: altitudes must be > 0, got {h!r}")
+            raise ConfigError(f"--altitudes: altitudes must be finite numbers > 0, got {h!r}")
     if seeds < 1:
         raise ConfigError(f"--seeds: must be >= 1, got {seeds}")
     if planner not in PLANNERS:

@@ -560,7 +560,7 @@ def load_snapshots(path: str | Path) -> Snapshots:
         raise bad("track_t_s: length differs from track_xy")
     extent = np.asarray(data["extent_m"], dtype=float)
     if not np.all(np.isfinite(extent)) or np.any(extent <= 0):
-        raise bad("extent_m: must be > 0")
+        raise bad("extent_m: must be finite numbers > 0")
     return Snapshots(
         grid_shape=(int(data["grid_shape"][0]), int(data["grid_shape"][1])),
         extent_m=(float(extent[0]), float(extent[1])),

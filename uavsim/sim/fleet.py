@@ -263,7 +263,9 @@ class PyBulletFleet:
                 f"on_depleted must be one of {', '.join(ON_DEPLETED)}, got {on_depleted!r}"
             )
         if not (math.isfinite(landing_speed) and landing_speed > 0):
-            raise ConfigError(f"landing_speed must be > 0 m/s, got {landing_speed}")
+            raise ConfigError(
+                f"landing_speed must be a finite number > 0 m/s, got {landing_speed}"
+            )
         self.on_depleted = on_depleted
         self.landing_speed = float(landing_speed)
         self.world = world
