@@ -19,9 +19,14 @@ from __future__ import annotations
 
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from sys import UnraisableHookArgs
 
 __all__ = ["COMPILE_NOTICE", "set_compile_notice", "warmed", "will_compile"]
 
@@ -89,6 +94,35 @@ def warmed(module: ModuleType) -> ModuleType:
                 notice = _NOTICE[0] if _NOTICE else _stderr
                 if notice is not None:
                     notice(COMPILE_NOTICE)
-            module.warm_up()
+            with _interrupts_kept():
+                module.warm_up()
             _WARM.add(name)
     return module
+
+
+@contextmanager
+def _interrupts_kept() -> Iterator[None]:
+    """Raise, at the end, a Ctrl-C that numba's compiler swallowed.
+
+    A ``KeyboardInterrupt`` raised inside one of llvmlite's ctypes callbacks (its object
+    cache's) cannot leave the callback: Python reports it as unraisable (a traceback on
+    stderr) and the compilation goes on. Here such an interrupt is kept, not printed, and
+    raised once the kernels are warm; every other unraisable exception is reported as
+    before.
+    """
+    kept: list[bool] = []
+    previous = sys.unraisablehook
+
+    def keep(unraisable: UnraisableHookArgs) -> None:
+        if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+            kept.append(True)
+        else:
+            previous(unraisable)
+
+    sys.unraisablehook = keep
+    try:
+        yield
+    finally:
+        sys.unraisablehook = previous
+    if kept:
+        raise KeyboardInterrupt

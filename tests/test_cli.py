@@ -15,6 +15,7 @@ import pytest
 
 from uavsim.cli import COMMANDS, build_parser, main
 from uavsim.cli._subcommands import glue_negative_values
+from uavsim.models.compiled import COMPILE_NOTICE
 
 HEAVY = ("numpy", "pybullet", "matplotlib", "scipy", "control", "dask", "distributed", "tqdm")
 UAVSIM = [sys.executable, "-m", "uavsim"]
@@ -288,8 +289,9 @@ def _interrupt(args: list[str], trigger: object, *, importtime: bool = False) ->
 def _assert_interrupted(rc: int, stderr: str) -> None:
     assert "Traceback" not in stderr, stderr
     assert rc == 130, stderr
+    # (the compile notice, when the kernels' cache is stale, comes before it)
     lines = [ln for ln in stderr.splitlines() if not ln.startswith("import time:")]
-    assert lines == ["uavsim: interrupted"], stderr
+    assert lines in (["uavsim: interrupted"], [COMPILE_NOTICE, "uavsim: interrupted"]), stderr
 
 
 @pytest.mark.parametrize(
@@ -328,6 +330,12 @@ def test_ctrl_c_during_a_run(tmp_path: Path) -> None:
     rc, stderr = _interrupt(["run", "paper", "--no-figures", "--out", str(out)], flying)
     _assert_interrupted(rc, stderr)
     assert out.is_dir() and list(out.iterdir()) == []
+    # into a folder whose parent did not exist either (the default runs/NAME): both go
+    out = tmp_path / "runs" / "paper-seed1"
+    started = 0.0
+    rc, stderr = _interrupt(["run", "paper", "--no-figures", "--out", str(out)], flying)
+    _assert_interrupted(rc, stderr)
+    assert list(tmp_path.iterdir()) == [tmp_path / "run"]
 
 
 def test_ctrl_c_while_the_run_folder_is_written(tmp_path: Path) -> None:

@@ -7,6 +7,8 @@ import sys
 import types
 from pathlib import Path
 
+import pytest
+
 from uavsim.models import compiled
 
 
@@ -69,6 +71,44 @@ def test_a_cached_module_warms_up_without_a_notice(tmp_path: Path, monkeypatch) 
     finally:
         compiled.set_compile_notice(compiled._stderr)
     assert module.CALLS == [1] and said == []
+
+
+class _RaisesWhenCollected:
+    """An object whose ``__del__`` raises: Python reports that as unraisable, as it does a
+    Ctrl-C that lands in one of llvmlite's ctypes callbacks during a compilation."""
+
+    def __init__(self, error: type[BaseException]) -> None:
+        self.error = error
+
+    def __del__(self) -> None:
+        raise self.error
+
+
+def _unraisable_module(name: str, error: type[BaseException]) -> types.ModuleType:
+    module = types.ModuleType(name)
+    module.__file__ = ""  # no source: not "will compile", no notice
+
+    def warm_up() -> None:
+        _RaisesWhenCollected(error)  # collected at once: the unraisable exception
+        module.DONE = True  # the warm-up went on, as a compilation does
+
+    module.warm_up = warm_up
+    return module
+
+
+def test_a_ctrl_c_swallowed_while_compiling_is_raised_after_it(monkeypatch) -> None:
+    monkeypatch.setattr(compiled, "_WARM", set())
+    reported: list[object] = []
+    monkeypatch.setattr(sys, "unraisablehook", reported.append)
+    module = _unraisable_module("kern_e", KeyboardInterrupt)
+    with pytest.raises(KeyboardInterrupt):
+        compiled.warmed(module)
+    assert module.DONE and reported == []  # kept, not printed
+    assert sys.unraisablehook == reported.append  # the hook given back
+    # any other unraisable error still goes to the hook, and the warm-up ends normally
+    other = _unraisable_module("kern_f", ValueError)
+    assert compiled.warmed(other) is other
+    assert other.DONE and [r.exc_type for r in reported] == [ValueError]
 
 
 def test_the_package_kernels_are_cached_after_the_session_warm_up() -> None:

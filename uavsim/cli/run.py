@@ -222,7 +222,8 @@ def run_command(args: argparse.Namespace) -> int:
     if settings:
         scenario = with_settings(scenario, settings)
     out = args.out if args.out is not None else default_run_folder(base, scenario, settings)
-    existed = out.exists()
+    # the folders this command will create (the run's and any missing parent, ``runs/``)
+    created = [p for p in (out, *out.parents) if not p.exists()]
     try:
         run_mission(
             scenario,
@@ -239,9 +240,10 @@ def run_command(args: argparse.Namespace) -> int:
         ) from exc
     except BaseException:
         # interrupted or failed: the run's files are gone (write_run removes what it
-        # wrote); an empty folder this command created goes too
-        if not existed and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()
+        # wrote); the empty folders this command created go too, the run's first
+        for folder in created:
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
         raise
     if not args.quiet:
         m = json.loads((out / METRICS_FILE).read_text())
