@@ -89,8 +89,12 @@ class ImportanceOptions:
     suspicion_gain: float = 1.0
 
     def __post_init__(self) -> None:
-        check_bounds(self, spacing_factor="finite > 0")
-        check_bounds(self, detection_gain="finite >= 0", suspicion_gain="finite >= 0")
+        check_bounds(
+            self,
+            spacing_factor="finite > 0",
+            detection_gain="finite >= 0",
+            suspicion_gain="finite >= 0",
+        )
 
 
 class ImportanceMap:
