@@ -110,15 +110,18 @@ def plot_pareto(points: Sequence[ParetoPoint], path: Path, title: str) -> Path:
             [p.idleness.value for p in knob], [p.hold.value for p in knob], "-", color="k",
             lw=1.2, label=f"{KNOB[0]}, {KNOB[1]} 0..1", zorder=3,
         )  # fmt: skip
-        for p in knob:
+        for k, p in enumerate(knob):
             xerr, yerr = bars(p)
             ax.errorbar(
                 [p.idleness.value], [p.hold.value], xerr=xerr, yerr=yerr, fmt="o",
                 color="k", ms=4, capsize=2, lw=0.8, zorder=4,
             )  # fmt: skip
+            # neighbours of the curve often sit close together: their labels go to
+            # alternate sides (above right, below left), so they do not overprint
             ax.annotate(
                 f"{p.priority:g}", (p.idleness.value, p.hold.value), textcoords="offset points",
-                xytext=(4, 4), fontsize=7,
+                xytext=(4, 4) if k % 2 == 0 else (-4, -9), ha="left" if k % 2 == 0 else "right",
+                fontsize=7,
             )  # fmt: skip
     # a colour and a marker of its own for each of up to 20 planners: tab20's dark shades
     # for the first ten, then its light ones (a ListedColormap called with an integer
