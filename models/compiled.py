@@ -51,24 +51,61 @@ def set_compile_notice(notice: Callable[[str], None] | None) -> None:
     _NOTICE[:] = [notice]
 
 
+def _sources_and_indexes(module: ModuleType) -> tuple[list[Path], list[Path]]:
+    """The source files ``module``'s kernels are compiled from, and their cache indexes.
+
+    The sources are the module's file (for a package, every module of its folder: its
+    kernels may live in them) and the files of the compiled helpers it imports from
+    elsewhere (numba dispatchers among its attributes, e.g. ``planner/fast/arith.py``'s):
+    numba compiles a helper into each kernel that calls it but checks only the kernel's
+    own file against its cache, so a changed helper would be served stale.
+    """
+    source = Path(module.__file__ or "")
+    if source.name == "__init__.py":
+        sources = sorted(source.parent.glob("*.py"))
+        indexes = sorted((source.parent / "__pycache__").glob("*.nbi"))
+    else:
+        sources = [source]
+        indexes = sorted((source.parent / "__pycache__").glob(f"{source.stem}.*.nbi"))
+    for value in vars(module).values():
+        code = getattr(getattr(value, "py_func", None), "__code__", None)
+        helper = Path(code.co_filename) if code is not None else None
+        if helper is not None and helper.is_file() and helper not in sources:
+            sources.append(helper)
+    return sources, indexes
+
+
 def will_compile(module: ModuleType) -> bool:
     """Whether warming ``module`` up compiles kernels (no fresh numba cache for it).
 
-    For a package, its modules' caches and sources count (its kernels may live in them).
+    For a package, its modules' caches and sources count (its kernels may live in them);
+    so do the sources of the compiled helpers the module imports.
     """
-    source = Path(module.__file__ or "")
-    if not source.is_file():
+    if not Path(module.__file__ or "").is_file():
         return False
-    if source.name == "__init__.py":
-        sources = sorted(source.parent.glob("*.py"))
-        indexes = list((source.parent / "__pycache__").glob("*.nbi"))
-    else:
-        sources = [source]
-        indexes = list((source.parent / "__pycache__").glob(f"{source.stem}.*.nbi"))
+    sources, indexes = _sources_and_indexes(module)
     if not indexes:
         return True
     newest_source = max(p.stat().st_mtime for p in sources)
     return max(p.stat().st_mtime for p in indexes) < newest_source
+
+
+def _drop_stale_indexes(module: ModuleType) -> None:
+    """Delete the cache indexes of ``module`` older than one of its sources, so numba
+    compiles those kernels again instead of loading them (it would check only each
+    kernel's own file, not the helpers compiled into it)."""
+    if not Path(module.__file__ or "").is_file():
+        return
+    sources, indexes = _sources_and_indexes(module)
+    if not indexes:
+        return
+    newest_source = max(p.stat().st_mtime for p in sources)
+    for index in indexes:
+        try:
+            if index.stat().st_mtime < newest_source:
+                index.unlink()
+        except OSError:  # gone already (another process), or not ours to delete
+            pass
 
 
 def warmed(module: ModuleType) -> ModuleType:
@@ -94,6 +131,7 @@ def warmed(module: ModuleType) -> ModuleType:
                 notice = _NOTICE[0] if _NOTICE else _stderr
                 if notice is not None:
                     notice(COMPILE_NOTICE)
+            _drop_stale_indexes(module)
             with _interrupts_kept():
                 module.warm_up()
             _WARM.add(name)

@@ -73,6 +73,43 @@ def test_a_cached_module_warms_up_without_a_notice(tmp_path: Path, monkeypatch) 
     assert module.CALLS == [1] and said == []
 
 
+def test_a_helper_changed_in_another_file_makes_the_kernels_stale(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """numba checks only a kernel's own file: a compiled helper it imports from another
+    file (as planner/fast/arith.py's) counts as its source, and an index older than the
+    helper is dropped before the warm-up, so numba compiles the kernel again."""
+    helpers = tmp_path / "helpers"
+    helpers.mkdir()
+    helper_source = helpers / "arith_like.py"
+    helper_source.write_text("def add(a, b):\n    return a + b\n")
+    helper_ns: dict = {}
+    exec(compile(helper_source.read_text(), str(helper_source), "exec"), helper_ns)
+
+    class Dispatcher:  # what numba's njit returns: the Python function as py_func
+        py_func = staticmethod(helper_ns["add"])
+
+    module = _kernel_module(tmp_path, "kern_g")
+    module.add = Dispatcher()  # "from helpers.arith_like import add"
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    index = cache / "kern_g.f-1.py311.nbi"
+    index.write_text("")
+    os.utime(Path(module.__file__), (1_000_000.0, 1_000_000.0))
+    os.utime(helper_source, (1_000_000.0, 1_000_000.0))
+    os.utime(index, (2_000_000.0, 2_000_000.0))
+    assert not compiled.will_compile(module)
+    monkeypatch.setattr(compiled, "_WARM", set())
+    compiled.warmed(module)
+    assert index.exists()  # fresh: kept
+    os.utime(helper_source, (3_000_000.0, 3_000_000.0))  # the helper changed since
+    assert compiled.will_compile(module)
+    monkeypatch.setattr(compiled, "_WARM", set())
+    monkeypatch.setattr(compiled, "_SAID", [True])  # no notice in the test's output
+    compiled.warmed(module)
+    assert not index.exists() and module.CALLS == [1, 1]
+
+
 class _RaisesWhenCollected:
     """An object whose ``__del__`` raises: Python reports that as unraisable, as it does a
     Ctrl-C that lands in one of llvmlite's ctypes callbacks during a compilation."""
