@@ -140,7 +140,7 @@ def test_the_size_depends_on_neither_the_map_nor_the_team() -> None:
     [
         ("local_px", 4, "local_px: must be an odd integer >= 3"),
         ("global_px", 1, "global_px: must be an integer >= 2"),
-        ("stale_s", 0.0, "stale_s: must be > 0"),
+        ("stale_s", 0.0, "stale_s: must be a finite number > 0"),
     ],
 )
 def test_bad_sizes_name_the_field(field: str, value: object, message: str) -> None:
