@@ -21,6 +21,7 @@ import sys
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
@@ -51,28 +52,58 @@ def set_compile_notice(notice: Callable[[str], None] | None) -> None:
     _NOTICE[:] = [notice]
 
 
-def _sources_and_indexes(module: ModuleType) -> tuple[list[Path], list[Path]]:
-    """The source files ``module``'s kernels are compiled from, and their cache indexes.
+@dataclass(frozen=True)
+class _Cache:
+    """What numba has cached of a module's kernels, against what they are compiled from."""
 
-    The sources are the module's file (for a package, every module of its folder: its
-    kernels may live in them) and the files of the compiled helpers it imports from
-    elsewhere (numba dispatchers among its attributes, e.g. ``planner/fast/arith.py``'s):
-    numba compiles a helper into each kernel that calls it but checks only the kernel's
-    own file against its cache, so a changed helper would be served stale.
-    """
-    source = Path(module.__file__ or "")
-    if source.name == "__init__.py":
-        sources = sorted(source.parent.glob("*.py"))
-        indexes = sorted((source.parent / "__pycache__").glob("*.nbi"))
-    else:
-        sources = [source]
-        indexes = sorted((source.parent / "__pycache__").glob(f"{source.stem}.*.nbi"))
-    for value in vars(module).values():
-        code = getattr(getattr(value, "py_func", None), "__code__", None)
-        helper = Path(code.co_filename) if code is not None else None
-        if helper is not None and helper.is_file() and helper not in sources:
-            sources.append(helper)
-    return sources, indexes
+    #: The cache's index files (``__pycache__/STEM.FUNCTION-LINE.pyXY.nbi``), one per kernel.
+    indexes: list[Path]
+    #: The latest modification time of the kernels' sources [s since the epoch].
+    newest_source: float
+
+    @classmethod
+    def of(cls, module: ModuleType) -> _Cache | None:
+        """The cache of ``module``'s kernels (``None`` for a module without a source file).
+
+        The sources are the module's file (for a package, every module of its folder: its
+        kernels may live in them) and the files of the compiled helpers it imports from
+        elsewhere (numba dispatchers among its attributes, e.g. ``planner/fast/arith.py``'s):
+        numba compiles a helper into each kernel that calls it but checks only the kernel's
+        own file against its cache, so a changed helper would be served stale.
+        """
+        source = Path(module.__file__ or "")
+        if not source.is_file():
+            return None
+        if source.name == "__init__.py":
+            sources = sorted(source.parent.glob("*.py"))
+            indexes = sorted((source.parent / "__pycache__").glob("*.nbi"))
+        else:
+            sources = [source]
+            indexes = sorted((source.parent / "__pycache__").glob(f"{source.stem}.*.nbi"))
+        for value in vars(module).values():
+            code = getattr(getattr(value, "py_func", None), "__code__", None)
+            helper = Path(code.co_filename) if code is not None else None
+            if helper is not None and helper.is_file() and helper not in sources:
+                sources.append(helper)
+        return cls(indexes, max(p.stat().st_mtime for p in sources))
+
+    @property
+    def stale(self) -> bool:
+        """No index, or none written since the newest source changed: the kernels compile."""
+        if not self.indexes:
+            return True
+        return max(p.stat().st_mtime for p in self.indexes) < self.newest_source
+
+    def drop_stale_indexes(self) -> None:
+        """Delete the indexes older than a source, so numba compiles those kernels again
+        instead of loading them (it would check only each kernel's own file, not the
+        helpers compiled into it)."""
+        for index in self.indexes:
+            try:
+                if index.stat().st_mtime < self.newest_source:
+                    index.unlink()
+            except OSError:  # gone already (another process), or not ours to delete
+                pass
 
 
 def will_compile(module: ModuleType) -> bool:
@@ -81,31 +112,8 @@ def will_compile(module: ModuleType) -> bool:
     For a package, its modules' caches and sources count (its kernels may live in them);
     so do the sources of the compiled helpers the module imports.
     """
-    if not Path(module.__file__ or "").is_file():
-        return False
-    sources, indexes = _sources_and_indexes(module)
-    if not indexes:
-        return True
-    newest_source = max(p.stat().st_mtime for p in sources)
-    return max(p.stat().st_mtime for p in indexes) < newest_source
-
-
-def _drop_stale_indexes(module: ModuleType) -> None:
-    """Delete the cache indexes of ``module`` older than one of its sources, so numba
-    compiles those kernels again instead of loading them (it would check only each
-    kernel's own file, not the helpers compiled into it)."""
-    if not Path(module.__file__ or "").is_file():
-        return
-    sources, indexes = _sources_and_indexes(module)
-    if not indexes:
-        return
-    newest_source = max(p.stat().st_mtime for p in sources)
-    for index in indexes:
-        try:
-            if index.stat().st_mtime < newest_source:
-                index.unlink()
-        except OSError:  # gone already (another process), or not ours to delete
-            pass
+    cache = _Cache.of(module)
+    return cache is not None and cache.stale
 
 
 def warmed(module: ModuleType) -> ModuleType:
@@ -126,12 +134,14 @@ def warmed(module: ModuleType) -> ModuleType:
         return module
     with _LOCK:
         if name not in _WARM:
-            if not _SAID and will_compile(module):
+            cache = _Cache.of(module)  # read once: for the notice, then to drop stale indexes
+            if cache is not None and not _SAID and cache.stale:
                 _SAID.append(True)
                 notice = _NOTICE[0] if _NOTICE else _stderr
                 if notice is not None:
                     notice(COMPILE_NOTICE)
-            _drop_stale_indexes(module)
+            if cache is not None:
+                cache.drop_stale_indexes()
             with _interrupts_kept():
                 module.warm_up()
             _WARM.add(name)
