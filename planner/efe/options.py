@@ -90,8 +90,13 @@ class EfeOptions:
             raise ValueError(f"memory_s: must be > 0 or unset, got {self.memory_s!r}")
         if not self.forgetting and self.memory_s is not None:
             raise ValueError("memory_s: has no effect with forgetting = false; remove one of them")
-        check_bounds(self, horizon_weight=">= 0", horizon_fraction="> 0", horizon_memory_s="> 0")
-        check_bounds(self, habit=">= 0")
+        check_bounds(
+            self,
+            horizon_weight=">= 0",
+            horizon_fraction="> 0",
+            horizon_memory_s="> 0",
+            habit=">= 0",
+        )
         check_choice(self, "habit_tour", tuple(TOURS))
         if not 0.0 < self.discount <= 1.0:
             raise ValueError(f"discount: must be in (0, 1], got {self.discount!r}")
