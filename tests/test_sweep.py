@@ -75,9 +75,30 @@ def test_bad_swept_value_names_the_key(tmp_path: Path) -> None:
     spec = load_sweep_spec(
         write_spec(tmp_path, '[sweep]\nscenario = "quick"\n"agents.altitude_m" = [-5.0]\n')
     )
-    with pytest.raises(ScenarioError, match=r"agents\[0\]\.altitude_m: must be > 0"):
+    with pytest.raises(ScenarioError, match=r"agents\[0\]\.altitude_m: must be > 0") as err:
         run_sweep(spec, tmp_path / "out", workers=1)
+    # the message also says which run of the sweep set the value
+    assert str(err.value).endswith("(sweep run quick_altitude_m--5)")
     assert main(["sweep", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")]) == 2
+
+
+def test_a_bad_swept_value_of_a_family_names_the_spec_and_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The family's drawn scenario is where the value is checked; the one-line error names
+    the key, the sweep spec that set it and the run, exits 2 and writes nothing."""
+    spec = tmp_path / "knob.toml"
+    spec.write_text(
+        '[sweep]\nfamily = ["urban"]\nseed = "1:1"\nplanner = ["efe"]\n'
+        '"planner.options.priority" = [1.5]\n'
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("uavsim: error: planner.options.priority: must be in [0, 1], got 1.5")
+    assert err.endswith(f"(sweep run urban_seed-1_planner-efe_priority-1.5) (sweep spec {spec})")
+    assert len(err.splitlines()) == 1
+    assert not out.exists()
 
 
 def test_sweep_on_a_dask_local_cluster_whose_workers_work_elsewhere(

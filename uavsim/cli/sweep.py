@@ -20,21 +20,24 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def run_command(args: argparse.Namespace) -> int:
     """Run the sweep; print the summary table; exit 1 if some runs failed."""
-    from uavsim.errors import UavsimError
+    from uavsim.errors import ScenarioError, UavsimError
     from uavsim.experiments.sweep import load_sweep_spec, run_sweep, summary_table
     from uavsim.output.progress import progress_bar
 
     check_workers(args)
     spec = load_sweep_spec(args.spec)
     start = time.perf_counter()
-    result = run_sweep(
-        spec,
-        args.out,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=progress_bar(not args.quiet, "run"),
-        figures=not args.no_figures,
-    )
+    try:
+        result = run_sweep(
+            spec,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=progress_bar(not args.quiet, "run"),
+            figures=not args.no_figures,
+        )
+    except ScenarioError as exc:  # a bad swept value, found before any run flies
+        raise ScenarioError(f"{exc} (sweep spec {args.spec})") from None
     wall = time.perf_counter() - start
     if not args.quiet:
         rate = f", {60.0 * len(result.ran) / wall:.1f} runs per minute" if result.ran else ""

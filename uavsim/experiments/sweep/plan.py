@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uavsim.errors import ConfigError
+from uavsim.errors import ConfigError, ScenarioError
 from uavsim.experiments.identity import run_key
 from uavsim.scenario import load_scenario, with_settings
 from uavsim.scenario.generate import family_document, generate_family
@@ -155,6 +155,14 @@ def run_keys(jobs: Sequence[SweepJob]) -> dict[str, str]:
     Raises
     ------
     ScenarioError
-        As :func:`build_scenario`.
+        As :func:`build_scenario`, the message ending with the run that set the value.
     """
-    return {job.run_id: run_key(build_scenario(job)) for job in jobs}
+    keys = {}
+    for job in jobs:
+        try:
+            keys[job.run_id] = run_key(build_scenario(job))
+        except ScenarioError as exc:
+            # the message names the scenario or family file the value reached, not the
+            # spec that swept it there: say which of the sweep's runs it was
+            raise ScenarioError(f"{exc} (sweep run {job.run_id})") from None
+    return keys
