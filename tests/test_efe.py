@@ -181,6 +181,28 @@ def test_efe_horizon_pulls_toward_stale_land_beyond_the_next_footprint() -> None
             assert g[0] == pytest.approx(g[4])
 
 
+def test_efe_horizon_density_values_a_corner_footprint_as_a_whole_one() -> None:
+    """A map never seen (staleness 1 everywhere), radius 10 m in 1 m cells: the goal
+    lattice's stride is round(2.5) = 2 cells and the disc's reach 10 // 2 = 5 samples,
+    so a whole footprint holds the 81 offsets with di^2 + dj^2 <= 25, worth 81 * 2^2 = 324
+    sample-cells. A goal at the map's corner sees the quarter of them with di, dj >= 0:
+    6 + 5 + 5 + 5 + 4 + 1 = 26 (104). Summed, the corner is worth 104; by density
+    (``horizon_density``), 324 like every goal."""
+    from uavsim.planner.efe.horizon import value_field
+
+    grid = Grid(rows=40, cols=40, cell_m=1.0)
+    for density, corner in ((False, 104.0), (True, 324.0)):
+        t = Setup(grid, occlusion=False, horizon_density=density)
+        t.set_tick(50)
+        t.observe([np.array([20.0, 20.0])], 10.0, 5.0)
+        goals, value = value_field(t.planner._context(), 10.0, 51)
+        np.testing.assert_allclose(goals[0], [1.5, 1.5])  # the first sample: cell (1, 1)
+        assert value[0] == pytest.approx(corner)
+        assert value.max() == pytest.approx(324.0)  # a goal whose disc is on the map
+        if density:
+            np.testing.assert_allclose(value, 324.0)
+
+
 def test_efe_does_not_fly_through_another_agent() -> None:
     grid = Grid(rows=80, cols=80, cell_m=1.0)
     t = Setup(grid, 2, n_headings=8, horizon_weight=0.0)  # the one-step rule

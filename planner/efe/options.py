@@ -42,6 +42,10 @@ class EfeOptions:
     horizon_fraction: float = 2.0
     #: ``T_h``, the time constant of the staleness in the horizon term [s], ``> 0``.
     horizon_memory_s: float = 60.0
+    #: ``True``: a far footprint is worth the mean staleness of the map's land it would see times
+    #: a whole footprint's area, so a footprint over the map's edge or corner is worth as much as
+    #: one inside over land as stale; ``False`` (the default): the staleness summed over that land.
+    horizon_density: bool = False
     # chosen on the tuning missions (seeds 1001-1004 of the seven families, depth 3):
     # 0.7 held targets longer than 0.5 on six of them (patrol-wide 0.088 -> 0.138,
     # town-low 0.124 -> 0.231) for at most 0.9 s more mean idleness
