@@ -77,6 +77,19 @@ def test_a_short_curve_is_flown_and_written(tmp_path: Path) -> None:
         (["--priorities", "0,1.5"], "--priorities: each must be in [0, 1]"),
         (["--planners", "bogus"], "--planners: unknown planner 'bogus'"),
         (["--seeds", "1.5"], "--seeds: expected whole numbers"),
+        # an option of efe alone, set in every run: the other planners' sweep refuses it,
+        # and it must before the knob's runs fly (they used to, and were written)
+        (
+            [
+                "--seeds",
+                "1:1",
+                "--planners",
+                "cyclic",
+                "--set",
+                "planner.options.horizon_density=true",
+            ],
+            "planner.options.horizon_density: unknown option of planner 'cyclic'",
+        ),
     ],
 )
 def test_bad_options_exit_2_with_one_line_and_write_nothing(

@@ -31,6 +31,7 @@ from typing import Any
 from uavsim.errors import ConfigError
 from uavsim.experiments.stats import fmt
 from uavsim.experiments.sweep import SweepSpec, run_sweep
+from uavsim.experiments.sweep.plan import run_keys
 from uavsim.experiments.tradeoff import KNOB, ParetoPoint, pareto_points, plot_pareto
 from uavsim.output.atomic import atomic_write_text
 from uavsim.planner.registry import PLANNERS
@@ -128,6 +129,9 @@ def run_pareto(
     ------
     ConfigError
         A priority outside [0, 1], no seed, an unknown planner (naming the option).
+    ScenarioError
+        A run's scenario that cannot be built (naming the key and the run), e.g. an option
+        of ``efe`` alone in ``settings``: raised before any run flies.
     """
     if source not in ("scenario", "family"):
         raise ConfigError(f"source: must be 'scenario' or 'family', got {source!r}")
@@ -158,9 +162,10 @@ def run_pareto(
         axes=(*mission, ("planner", others)),
         fixed=fixed,
     )
-    # every run's scenario is checked (both sweeps) before anything flies or is written
-    knob_spec.jobs()
-    planner_spec.jobs()
+    # every run's scenario is built and checked, both sweeps', before anything flies or is
+    # written: an option only efe knows, set in every run, is refused by the other planners'
+    run_keys(knob_spec.jobs())
+    run_keys(planner_spec.jobs())
     out = Path(out_dir)
     knob = run_sweep(
         knob_spec, out / "knob", workers=workers, scheduler=scheduler, progress=progress,
