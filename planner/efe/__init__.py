@@ -146,6 +146,10 @@ rule the mean idleness fell by 10-20 %, to about that of the cyclic patrol;
 (the horizon then outweighs the preference for targets). A sum over all goals instead
 of the best one pulls the agent to the centroid of the value and parks it there (tried
 and discarded).
+With ``horizon_density`` (an option, off by default) ``V(g)`` is instead the mean staleness
+of the map's land in the footprint at ``g`` times a whole footprint's samples, so that a
+footprint over the map's edge is not worth less for its part off the map
+(:mod:`uavsim.planner.efe.horizon`).
 
 *Occlusion.* A cell hidden from the camera (under a building or canopy, or in the
 shadow of one) yields no observation, whatever the policy: its information value is
