@@ -21,6 +21,8 @@ there gathers (fewer cells) is still the first move's information gain, unchange
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from uavsim.planner.efe.compiled import load_kernels
@@ -28,7 +30,13 @@ from uavsim.planner.efe.context import TickContext
 from uavsim.planner.efe.terms import retention
 from uavsim.planner.stencil import disc_sum
 
-__all__ = ["future_value", "future_value_compiled", "future_value_numpy", "value_field"]
+__all__ = [
+    "future_value",
+    "future_value_compiled",
+    "future_value_numpy",
+    "value_field",
+    "whole_disc_scale",
+]
 
 
 def value_field(ctx: TickContext, radius_m: float, now: int) -> tuple[np.ndarray, np.ndarray]:
@@ -71,12 +79,23 @@ def value_field(ctx: TickContext, radius_m: float, now: int) -> tuple[np.ndarray
     disc = disc_sum(value, reach)
     if options.horizon_density:
         # a footprint over the map's edge sees fewer samples: scale its sum to a whole disc's
-        inside = disc_sum(np.ones_like(value), reach)
-        disc = disc * (inside.max() / inside)
+        disc = disc * whole_disc_scale(value.shape, reach)
     gx, gy = np.meshgrid((cols + 0.5) * grid.cell_m, (rows + 0.5) * grid.cell_m)
     out = (np.column_stack([gx.ravel(), gy.ravel()]), disc.ravel())
     ctx.cache[key] = ctx.cache[exact] = out
     return out
+
+
+@lru_cache(maxsize=16)
+def whole_disc_scale(shape: tuple[int, int], reach: int) -> np.ndarray:
+    """``N / N_g`` of every goal of a lattice of ``shape``: the samples of a whole disc (the
+    most any goal's disc of radius ``reach`` samples holds on the lattice) over those of the
+    goal's disc on it, shape ``shape`` [-] (read-only; cached: it depends on the map's
+    geometry alone, not on the tick)."""
+    inside = disc_sum(np.ones(shape), reach)
+    scale = inside.max() / inside
+    scale.flags.writeable = False
+    return scale
 
 
 def future_value(
