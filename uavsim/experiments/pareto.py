@@ -164,16 +164,17 @@ def run_pareto(
     )
     # every run's scenario is built and checked, both sweeps', before anything flies or is
     # written: an option only efe knows, set in every run, is refused by the other planners'
-    run_keys(knob_spec.jobs())
-    run_keys(planner_spec.jobs())
+    # (each sweep takes its keys from here, so no scenario is built twice)
+    knob_keys = run_keys(knob_spec.jobs())
+    planner_keys = run_keys(planner_spec.jobs())
     out = Path(out_dir)
     knob = run_sweep(
         knob_spec, out / "knob", workers=workers, scheduler=scheduler, progress=progress,
-        figures=False,
+        figures=False, keys=knob_keys,
     )  # fmt: skip
     rest = run_sweep(
         planner_spec, out / "planners", workers=workers, scheduler=scheduler,
-        progress=progress, figures=False,
+        progress=progress, figures=False, keys=planner_keys,
     )  # fmt: skip
     knob_rows = [{**r, "priority": r[f"planner.options.{KNOB[1]}"]} for r in knob.rows]
     points = pareto_points(knob_rows, rest.rows)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     figures: bool = True,
+    keys: Mapping[str, str] | None = None,
 ) -> SweepResult:
     """Run every job of a sweep that is not finished yet; write the tables and figures.
 
@@ -52,6 +53,10 @@ def run_sweep(
         ``progress(done, total)`` after each finished or reused run.
     figures : bool
         Write the box plots at the end.
+    keys : mapping, optional
+        Every run's key by run id, as :func:`uavsim.experiments.sweep.plan.run_keys` gives
+        them for ``spec.jobs()``: a caller that has checked the runs already passes them, so
+        that no scenario is built twice (default: worked out here).
 
     Returns
     -------
@@ -74,7 +79,7 @@ def run_sweep(
     jobs = spec.jobs()
     # fail fast on a bad scenario or key, before any process starts or anything is
     # written; the keys say which finished runs can be reused
-    keys = run_keys(jobs)
+    keys = run_keys(jobs) if keys is None else keys
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     with executor(n_workers, scheduler) as execute:
         out = open_sweep_folder(Path(out_dir))
