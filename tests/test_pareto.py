@@ -71,9 +71,49 @@ def test_a_short_curve_is_flown_and_written(tmp_path: Path) -> None:
     assert again.points == result.points  # resumed: every run reused, same numbers
 
 
+def test_knob_settings_reach_the_knobs_runs_alone(tmp_path: Path) -> None:
+    """An option only efe knows goes to the knob's runs (recorded in each run's scenario)
+    and not to the other planners', which would refuse it; changing it re-flies the knob's
+    runs and reuses the others'."""
+    import tomllib
+
+    out = tmp_path / "pareto"
+    common = dict(
+        priorities=[0.5], planners=["cyclic"], workers=1,
+        settings={"timing.duration_s": 4.0, "agents.waypoints": []},
+    )  # fmt: skip
+    run_pareto(
+        "scenario", "quick", [1], out, knob_settings={"planner.options.horizon_density": True},
+        **common,
+    )  # fmt: skip
+
+    def recorded(folder: str) -> dict:
+        (run,) = (out / folder / "runs").iterdir()
+        return tomllib.loads((run / "scenario.toml").read_text())["planner"]
+
+    assert recorded("knob")["options"]["horizon_density"] is True
+    assert "horizon_density" not in recorded("planners").get("options", {})
+    (planner_run,) = (out / "planners" / "runs").iterdir()
+    stamp = (planner_run / "metrics.json").stat().st_mtime_ns
+    run_pareto(
+        "scenario", "quick", [1], out, knob_settings={"planner.options.horizon_density": False},
+        **common,
+    )  # fmt: skip
+    assert recorded("knob")["options"]["horizon_density"] is False  # re-flown
+    assert (planner_run / "metrics.json").stat().st_mtime_ns == stamp  # reused
+
+
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
+        (["--knob-set", "planner.options.priority=0.5"], "--knob-set planner.options.priority:"),
+        (["--knob-set", "planner=aif"], "--knob-set planner: swept by the knob's runs"),
+        (
+            ["--set", "timing.duration_s=5", "--knob-set", "timing.duration_s=6"],
+            "--knob-set timing.duration_s: also given to --set",
+        ),
+        (["--knob-set", "horizon_density"], "--knob-set: expected KEY=VALUE"),
+        (["--knob-set", "planner.options.horizon_density=2"], "must be true or false"),
         (["--priorities", "0,1.5"], "--priorities: each must be in [0, 1]"),
         (["--planners", "bogus"], "--planners: unknown planner 'bogus'"),
         (["--seeds", "1.5"], "--seeds: expected whole numbers"),

@@ -28,7 +28,9 @@ __all__ = ["add_set_option", "parse_settings"]
 _BARE_WORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_.+-]*$")
 
 
-def add_set_option(parser: argparse.ArgumentParser, what: str) -> None:
+def add_set_option(
+    parser: argparse.ArgumentParser, what: str, flag: str = "--set", dest: str = "settings"
+) -> None:
     """Add ``--set KEY=VALUE`` (into ``args.settings``, a list of the texts given).
 
     Parameters
@@ -36,12 +38,15 @@ def add_set_option(parser: argparse.ArgumentParser, what: str) -> None:
     parser : argparse.ArgumentParser
     what : str
         The end of the help text: which keys the command takes and where they go.
+    flag, dest : str
+        The option's name and its attribute, for a command with a second such option
+        (``uavsim pareto --knob-set``).
     """
     parser.add_argument(
-        "--set",
+        flag,
         action="append",
         default=[],
-        dest="settings",
+        dest=dest,
         metavar="KEY=VALUE",
         help="set a key by its dotted path (repeatable); VALUE is read as TOML (3, 2.5, "
         "true, '\"efe\"', [1, 2]), a bare word that is not TOML as a string "
@@ -49,7 +54,7 @@ def add_set_option(parser: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def parse_value(key: str, text: str) -> Any:
+def parse_value(key: str, text: str, flag: str = "--set") -> Any:
     """``text`` read as one TOML value, or as a string when it is a bare word.
 
     Raises
@@ -66,11 +71,11 @@ def parse_value(key: str, text: str) -> Any:
     if _BARE_WORD.match(text):
         return text
     raise ConfigError(
-        f"--set {key}: {text!r} is not a TOML value (quote a string: {key}='\"...\"')"
+        f"{flag} {key}: {text!r} is not a TOML value (quote a string: {key}='\"...\"')"
     )
 
 
-def parse_settings(items: Sequence[str]) -> dict[str, Any]:
+def parse_settings(items: Sequence[str], flag: str = "--set") -> dict[str, Any]:
     """``["timing.duration_s=3", "planner.name=efe"]`` as ``{key: value}``, in order.
 
     Raises
@@ -88,10 +93,10 @@ def parse_settings(items: Sequence[str]) -> dict[str, Any]:
         key, sep, text = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ConfigError(f"--set: expected KEY=VALUE, got {item!r}")
+            raise ConfigError(f"{flag}: expected KEY=VALUE, got {item!r}")
         path = full_path(key)
         if path in paths:
-            raise ConfigError(f"--set {key}: given twice (also as {paths[path]})")
+            raise ConfigError(f"{flag} {key}: given twice (also as {paths[path]})")
         paths[path] = key
-        settings[key] = parse_value(key, text.strip())
+        settings[key] = parse_value(key, text.strip(), flag)
     return settings

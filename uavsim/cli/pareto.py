@@ -38,6 +38,13 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     add_where(parser, "local processes (default: the CPU count)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     add_set_option(parser, "set in every run, as a sweep's [set] table")
+    add_set_option(
+        parser,
+        "set in efe's runs alone, after --set (an option only efe knows, such as "
+        "planner.options.horizon_density)",
+        flag="--knob-set",
+        dest="knob_settings",
+    )
 
 
 def _numbers(text: str, flag: str, integer: bool = False) -> list[float]:
@@ -92,6 +99,7 @@ def run_command(args: argparse.Namespace) -> int:
         priorities=_numbers(args.priorities, "--priorities"),
         planners=planners,
         settings=parse_settings(args.settings),
+        knob_settings=parse_settings(args.knob_settings, "--knob-set"),
         workers=args.workers,
         scheduler=args.scheduler,
         progress=progress_bar(not args.quiet, "run"),

@@ -89,6 +89,26 @@ def _csv(points: Sequence[ParetoPoint]) -> str:
     return buf.getvalue()
 
 
+def _knob_settings(
+    knob_settings: Mapping[str, Any], fixed: Sequence[tuple[str, Any]]
+) -> tuple[tuple[str, Any], ...]:
+    """The knob's own settings, checked: the swept keys would overwrite them silently."""
+    from uavsim.scenario.keypath import full_path
+
+    everywhere = {full_path(k) for k, _ in fixed}
+    swept = {full_path("planner"), f"planner.options.{KNOB[1]}"}
+    for key in knob_settings:
+        path = full_path(key)
+        if path in swept:
+            raise ConfigError(
+                f"--knob-set {key}: swept by the knob's runs (the planner is {KNOB[0]}, "
+                "its priorities are --priorities)"
+            )
+        if path in everywhere:
+            raise ConfigError(f"--knob-set {key}: also given to --set (give it once)")
+    return tuple(knob_settings.items())
+
+
 def run_pareto(
     source: str,
     name: str,
@@ -98,6 +118,7 @@ def run_pareto(
     priorities: Sequence[float] = DEFAULT_PRIORITIES,
     planners: Sequence[str] | None = None,
     settings: Mapping[str, Any] | None = None,
+    knob_settings: Mapping[str, Any] | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -122,13 +143,18 @@ def run_pareto(
         The other planners (default: every registered planner but ``efe``).
     settings : mapping, optional
         Scenario key paths set in every run (a sweep's ``[set]`` table).
+    knob_settings : mapping, optional
+        Scenario key paths set in the knob's runs alone, after ``settings``: an option
+        only ``efe`` knows (``planner.options.horizon_density``), which the other
+        planners would refuse. Neither the planner nor the knob itself.
     workers, scheduler, progress
         As :func:`uavsim.experiments.sweep.run_sweep`.
 
     Raises
     ------
     ConfigError
-        A priority outside [0, 1], no seed, an unknown planner (naming the option).
+        A priority outside [0, 1], no seed, an unknown planner (naming the option); a
+        key of ``knob_settings`` that is the planner, the knob or also in ``settings``.
     ScenarioError
         A run's scenario that cannot be built (naming the key and the run), e.g. an option
         of ``efe`` alone in ``settings``: raised before any run flies.
@@ -151,11 +177,12 @@ def run_pareto(
             known = ", ".join(PLANNERS.names())
             raise ConfigError(f"--planners: unknown planner {planner!r}; known: {known}")
     fixed = tuple((k, v) for k, v in (settings or {}).items())
+    knob_fixed = _knob_settings(knob_settings or {}, fixed)
     mission = ((source, (name,)), ("seed", tuple(int(s) for s in seeds)))
     knob_spec = SweepSpec(
         name=f"pareto-knob-{Path(name).stem}",
         axes=(*mission, ("planner", (KNOB[0],)), (f"planner.options.{KNOB[1]}", rhos)),
-        fixed=fixed,
+        fixed=fixed + knob_fixed,
     )
     planner_spec = SweepSpec(
         name=f"pareto-planners-{Path(name).stem}",
