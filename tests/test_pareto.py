@@ -113,6 +113,10 @@ def test_knob_settings_reach_the_knobs_runs_alone(tmp_path: Path) -> None:
             "--knob-set timing.duration_s: also given to --set",
         ),
         (["--knob-set", "horizon_density"], "--knob-set: expected KEY=VALUE"),
+        # the keys the trade-off sweeps are its own flags'
+        (["--set", "planner=cyclic"], "--set planner: swept by the trade-off's runs"),
+        (["--set", "seed=4"], "--set seed: swept by the trade-off's runs (give it with --seeds)"),
+        (["--set", "planner.options.priority=0.2"], "(give it with --priorities)"),
         (["--knob-set", "planner.options.horizon_density=2"], "must be true or false"),
         (["--priorities", "0,1.5"], "--priorities: each must be in [0, 1]"),
         (["--planners", "bogus"], "--planners: unknown planner 'bogus'"),

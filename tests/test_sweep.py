@@ -71,6 +71,46 @@ def test_spec_product_and_run_ids() -> None:
         sweep_spec_from_dict({"sweep": {"scenario": "quick", "seed": []}})
 
 
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        # an axis would replace the [set] value in every run, unsaid
+        (
+            '[sweep]\nscenario = "quick"\nplanner = ["aif"]\n[set]\n"planner.name" = "greedy"\n',
+            r"set\.planner\.name: also swept \(sweep\.planner\)",
+        ),
+        ('[sweep]\nscenario = "quick"\nseed = "1:2"\n[set]\nseed = 3\n', r"set\.seed: also swept"),
+        # a short name and its key path are one key
+        (
+            '[sweep]\nscenario = "quick"\nplanner = ["aif"]\n"planner.name" = ["greedy"]\n',
+            r"sweep\.planner\.name: the same key as sweep\.planner",
+        ),
+        (
+            '[sweep]\nscenario = "quick"\n[set]\nduration = 2.0\n"timing.duration_s" = 3.0\n',
+            r"set\.timing\.duration_s: the same key as set\.duration",
+        ),
+    ],
+)
+def test_a_key_given_twice_is_refused_naming_both(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, needle: str
+) -> None:
+    path = write_spec(tmp_path, text)
+    with pytest.raises(ConfigError, match=needle + r".*\(in .*spec\.toml\)$"):
+        load_sweep_spec(path)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and not out.exists()
+
+
+def test_set_keys_are_kept_as_written_and_resolved_for_the_runs() -> None:
+    spec = sweep_spec_from_dict(
+        {"sweep": {"scenario": "quick", "seed": [1]}, "set": {"duration": 2.0}}
+    )
+    assert spec.fixed == (("duration", 2.0),)
+    assert dict(spec.jobs()[0].settings) == {"timing.duration_s": 2.0, "seed": 1}
+
+
 def test_bad_swept_value_names_the_key(tmp_path: Path) -> None:
     spec = load_sweep_spec(
         write_spec(tmp_path, '[sweep]\nscenario = "quick"\n"agents.altitude_m" = [-5.0]\n')

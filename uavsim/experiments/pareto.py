@@ -35,6 +35,7 @@ from uavsim.experiments.sweep.plan import run_keys
 from uavsim.experiments.tradeoff import KNOB, ParetoPoint, pareto_points, plot_pareto
 from uavsim.output.atomic import atomic_write_text
 from uavsim.planner.registry import PLANNERS
+from uavsim.scenario.keypath import full_path
 
 __all__ = ["KNOB", "ParetoPoint", "ParetoResult", "pareto_points", "run_pareto"]
 
@@ -89,12 +90,24 @@ def _csv(points: Sequence[ParetoPoint]) -> str:
     return buf.getvalue()
 
 
+def _settings(settings: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """The settings of every run, checked: the keys the trade-off sweeps are its own."""
+    own = {
+        "planner.name": "--planners",
+        "seed": "--seeds",
+        f"planner.options.{KNOB[1]}": "--priorities",
+    }
+    for key in settings:
+        flag = own.get(full_path(key))
+        if flag is not None:
+            raise ConfigError(f"--set {key}: swept by the trade-off's runs (give it with {flag})")
+    return tuple(settings.items())
+
+
 def _knob_settings(
     knob_settings: Mapping[str, Any], fixed: Sequence[tuple[str, Any]]
 ) -> tuple[tuple[str, Any], ...]:
     """The knob's own settings, checked: the swept keys would overwrite them silently."""
-    from uavsim.scenario.keypath import full_path
-
     everywhere = {full_path(k) for k, _ in fixed}
     swept = {full_path("planner"), f"planner.options.{KNOB[1]}"}
     for key in knob_settings:
@@ -154,6 +167,7 @@ def run_pareto(
     ------
     ConfigError
         A priority outside [0, 1], no seed, an unknown planner (naming the option); a
+        key of ``settings`` that the trade-off sweeps (the planner, the seed, the knob); a
         key of ``knob_settings`` that is the planner, the knob or also in ``settings``.
     ScenarioError
         A run's scenario that cannot be built (naming the key and the run), e.g. an option
@@ -176,7 +190,7 @@ def run_pareto(
         if planner not in PLANNERS:
             known = ", ".join(PLANNERS.names())
             raise ConfigError(f"--planners: unknown planner {planner!r}; known: {known}")
-    fixed = tuple((k, v) for k, v in (settings or {}).items())
+    fixed = _settings(settings or {})
     knob_fixed = _knob_settings(knob_settings or {}, fixed)
     mission = ((source, (name,)), ("seed", tuple(int(s) for s in seeds)))
     knob_spec = SweepSpec(

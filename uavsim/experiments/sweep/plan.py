@@ -60,8 +60,30 @@ class SweepSpec:
     name: str
     #: Swept keys (as written, the source, ``scenario`` or ``family``, first) and their values.
     axes: tuple[tuple[str, tuple[Any, ...]], ...]
-    #: Scenario key paths set in every run.
+    #: Scenario key paths (or short names) set in every run. A key also swept, or given
+    #: twice (a short name and its path), is refused: the later value would win unsaid.
     fixed: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        # a key given twice would be set twice in every run, the later value silently
+        # winning (an axis over [set]): refused, so what the spec says is what flies
+        swept: dict[str, str] = {}
+        for key, _ in self.axes:
+            path = full_path(key)
+            if path in swept:
+                raise ConfigError(f"sweep.{key}: the same key as sweep.{swept[path]}")
+            swept[path] = key
+        fixed: dict[str, str] = {}
+        for key, _ in self.fixed:
+            path = full_path(key)
+            if path in swept:
+                raise ConfigError(
+                    f"set.{key}: also swept (sweep.{swept[path]}), whose values would replace "
+                    "it in every run; give it in one place"
+                )
+            if path in fixed:
+                raise ConfigError(f"set.{key}: the same key as set.{fixed[path]}")
+            fixed[path] = key
 
     @property
     def source(self) -> str:
@@ -83,7 +105,7 @@ class SweepSpec:
         for combo in itertools.product(*(v for _, v in self.axes)):
             values = tuple(zip(names, combo, strict=True))
             scenario = str(dict(values)[source])
-            settings = list(self.fixed)
+            settings = [(full_path(key), value) for key, value in self.fixed]
             for key, value in values:
                 if key != source:
                     settings.append((full_path(key), value))

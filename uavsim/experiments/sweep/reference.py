@@ -35,7 +35,8 @@ SWEEP_KEYS: tuple[tuple[str, str, str, str], ...] = (
         "[set]",
         "table",
         "empty",
-        "Scenario keys set to one value in every run.",
+        "Scenario keys set to one value in every run. A key also in `[sweep]`, or given "
+        "twice (a short name and its key path), is refused.",
     ),
 )
 

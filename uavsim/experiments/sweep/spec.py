@@ -18,7 +18,6 @@ from typing import Any
 
 from uavsim.errors import ConfigError
 from uavsim.experiments.sweep.plan import SOURCES, SweepSpec
-from uavsim.scenario.keypath import full_path
 from uavsim.scenario.write import toml_value
 
 __all__ = ["load_sweep_spec", "parse_range", "sweep_spec_from_dict", "sweep_spec_to_toml"]
@@ -102,7 +101,7 @@ def sweep_spec_from_dict(data: Mapping[str, Any], default_name: str = "sweep") -
     fixed_raw = data.get("set", {})
     if not isinstance(fixed_raw, Mapping):
         raise ConfigError("set: must be a table of scenario key paths")
-    fixed = tuple((full_path(k), v) for k, v in fixed_raw.items())
+    fixed = tuple(fixed_raw.items())
     return SweepSpec(name=name, axes=tuple(axes), fixed=fixed)
 
 
