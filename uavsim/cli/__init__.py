@@ -83,6 +83,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("sweep", "uavsim.cli.sweep", "run the product of scenario values, locally or on Dask"),
     ("sensor-study", "uavsim.cli.study", "coverage, detections, idleness and hold vs altitude"),
     ("pareto", "uavsim.cli.pareto", "target hold against idleness: efe's knob and the others"),
+    ("goal", "uavsim.cli.goal", "does a planner out-hold every other at their idleness?"),
     ("replay", "uavsim.cli.replay", "a run folder's snapshots as an animated GIF and MP4"),
     ("scenario", "uavsim.cli.scenario", "scenario families: draw a mission from a seed"),
     ("train", "uavsim.cli.train", "train a patrol policy (PPO) for the learned planner"),

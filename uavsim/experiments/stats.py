@@ -23,10 +23,13 @@ __all__ = [
     "PAIRED_METRICS",
     "Interval",
     "Spread",
+    "arms_by_scenario",
     "bootstrap_interval",
     "group_table",
     "median_interval",
+    "mission_of",
     "numbers",
+    "paired_differences",
     "paired_rows",
     "paired_table",
     "spread",
@@ -178,7 +181,7 @@ def fmt(x: float) -> str:
     return f"{x:.3f}"
 
 
-def _groups(
+def arms_by_scenario(
     rows: Sequence[Mapping[str, Any]],
 ) -> dict[str, dict[str, list[Mapping[str, Any]]]]:
     """scenario -> arm -> rows, in order of appearance.
@@ -194,6 +197,32 @@ def _groups(
     return out
 
 
+def mission_of(row: Mapping[str, Any]) -> str:
+    """What a sweep's runs are paired on: the row's ``mission`` (every swept value but the
+    planner), else its ``seed``."""
+    return str(row.get("mission", row.get("seed", "")))
+
+
+def paired_differences(
+    a: Sequence[Mapping[str, Any]],
+    b: Sequence[Mapping[str, Any]],
+    metric: str,
+    key: Callable[[Mapping[str, Any]], str] = mission_of,
+) -> np.ndarray:
+    """``a - b`` of a metric on every mission both flew with the metric defined in both,
+    in ``a``'s order; missions are told apart by ``key`` (one row per mission each)."""
+    by_mission = {key(r): r for r in b}
+    diffs = []
+    for row in a:
+        other = by_mission.get(key(row))
+        if other is None:
+            continue
+        va, vb = numbers([row.get(metric)]), numbers([other.get(metric)])
+        if va.size and vb.size:
+            diffs.append(float(va[0] - vb[0]))
+    return np.array(diffs, dtype=float)
+
+
 def group_table(rows: Sequence[Mapping[str, Any]], metrics: Mapping[str, str]) -> str:
     """Markdown: per scenario and planner, ``median [lo, hi]`` of each metric.
 
@@ -202,7 +231,7 @@ def group_table(rows: Sequence[Mapping[str, Any]], metrics: Mapping[str, str]) -
     """
     header = ["scenario", "planner", "n", *metrics.values()]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for scenario, planners in _groups(rows).items():
+    for scenario, planners in arms_by_scenario(rows).items():
         for planner, group in planners.items():
             cells = [scenario, planner, str(len(group))]
             for key in metrics:
@@ -236,27 +265,16 @@ def paired_rows(
         ``a > b``), ``a_less`` and ``wilcoxon_p`` (``None`` when every difference is 0).
     """
     out: list[dict[str, Any]] = []
-    for scenario, planners in _groups(rows).items():
+    for scenario, planners in arms_by_scenario(rows).items():
         names = list(planners)
-        by_mission = {
-            p: {str(r.get("mission", r.get("seed", ""))): r for r in group}
-            for p, group in planners.items()
-        }
+        # one row per mission (the last, as before)
+        unique = {p: list({mission_of(r): r for r in g}.values()) for p, g in planners.items()}
         for metric in metrics:
             for ia, a in enumerate(names):
                 for b in names[ia + 1 :]:
-                    da, db = by_mission[a], by_mission[b]
-                    diffs = []
-                    for mission in da:
-                        if mission not in db:
-                            continue
-                        va = numbers([da[mission].get(metric)])
-                        vb = numbers([db[mission].get(metric)])
-                        if va.size and vb.size:
-                            diffs.append(float(va[0] - vb[0]))
-                    if not diffs:
+                    d = paired_differences(unique[a], unique[b], metric)
+                    if not d.size:
                         continue
-                    d = np.array(diffs)
                     mean = bootstrap_interval(d, "mean")
                     p = wilcoxon_p(d)
                     out.append(
