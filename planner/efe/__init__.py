@@ -182,7 +182,7 @@ policies by default and ``n_near`` the team-mates within reach.
 The package, one concept per module: the options (:mod:`.options`), the per-cell terms
 (:mod:`.terms`), the learned visibility (:mod:`.visibility`), the one-step footprint
 scores (:mod:`.footprint`), the horizon term (:mod:`.horizon`), the optional habit
-(:mod:`.habit`), the compiled kernels
+(:mod:`.habit`) and idleness budget (:mod:`.budget`), the compiled kernels
 beside their numpy oracles (:mod:`.kernels`, loaded by :mod:`.compiled`), what a tick's
 scores share (:mod:`.context`) and the planner that chooses (:mod:`.planner`).
 

@@ -63,6 +63,11 @@ class EfeOptions:
     #: The tour of the habit: ``"partition"`` (a tile per agent) or ``"cyclic"`` (one tour; the
     #: names of :data:`uavsim.planner.efe.habit.TOURS`).
     habit_tour: str = "partition"
+    #: ``beta``, the idleness budget [-], ``> 0``: the priority is spent on targets only while
+    #: the map's mean idleness is within ``beta`` times a lattice patrol's at that time, and
+    #: falls to 0 (coverage) by ``beta + 0.1`` (:mod:`uavsim.planner.efe.budget`); ``None`` (the
+    #: default): no budget, the priority at every tick.
+    idleness_budget: float | None = None
     #: ``H``, the moves of a plan [-], ``>= 1``; 1 is the one-step rule.
     depth: int = 3
     #: Branches kept at each depth of the search [-], ``>= 1``.
@@ -102,6 +107,15 @@ class EfeOptions:
             habit=">= 0",
         )
         check_choice(self, "habit_tour", tuple(TOURS))
+        if self.idleness_budget is not None and not (
+            isinstance(self.idleness_budget, int | float)
+            and not isinstance(self.idleness_budget, bool)
+            and math.isfinite(self.idleness_budget)
+            and self.idleness_budget > 0
+        ):
+            raise ValueError(
+                f"idleness_budget: must be a number > 0 or unset, got {self.idleness_budget!r}"
+            )
         if not 0.0 < self.discount <= 1.0:
             raise ValueError(f"discount: must be in (0, 1], got {self.discount!r}")
         if not 0.0 <= self.priority <= 1.0:

@@ -17,6 +17,7 @@ import numpy as np
 from uavsim.models.grid import Grid
 from uavsim.models.options import take_options
 from uavsim.planner._headings import Headings
+from uavsim.planner.efe.budget import IdlenessBudget
 from uavsim.planner.efe.compiled import load_kernels
 from uavsim.planner.efe.context import TickContext
 from uavsim.planner.efe.footprint import FootprintLattice, one_step
@@ -114,6 +115,12 @@ class EfePlanner:
             if self.options.habit > 0
             else None
         )
+        #: the idleness budget (None: the priority at every tick, ``idleness_budget`` unset)
+        self.budget = (
+            None
+            if self.options.idleness_budget is None
+            else IdlenessBudget(self.options.idleness_budget)
+        )
         self.compiled = True
 
     def reset(self, grid: Grid, n_agents: int, rng: np.random.Generator) -> None:
@@ -129,6 +136,9 @@ class EfePlanner:
         self._ctx = None
         if self.habit is not None:
             self.habit.reset(grid, n_agents, rng)
+        if self.budget is not None:
+            self.budget.reset()
+            self.weights = Weights.of(self.options.priority, self.options.horizon_weight)
 
     # ----------------------------------------------------------------- read-outs
     @property
@@ -336,6 +346,9 @@ class EfePlanner:
         self._heading.follow_routes(view)
         if self.habit is not None:
             self.habit.observe(view)
+        if self.budget is not None:  # this tick's priority: the knob's, within the budget
+            share = self.budget.observe(view)
+            self.weights = Weights.of(share * self.options.priority, self.options.horizon_weight)
 
     def plan(self, view: PlannerView) -> np.ndarray:
         """The waypoint of each planned agent's policy of least expected free energy.
