@@ -25,7 +25,8 @@ class Setup:
     def __init__(self, grid: Grid, n_agents: int = 1, **options) -> None:
         self.grid = grid
         self.map = EvidenceMap(grid)
-        self.planner = EfePlanner(**{"depth": 1, **options})
+        # the terms' own weights: no idleness budget unless a test asks for one
+        self.planner = EfePlanner(**{"depth": 1, "budget": False, **options})
         self.planner.reset(grid, n_agents, np.random.default_rng(0))
 
     # the map swaps its buffers at every update: always read the current ones

@@ -38,11 +38,11 @@ def test_the_budget_compares_the_maps_idleness_with_the_shadow_patrols() -> None
     own land never seen is n old (I_t = n), so the share of the priority is
     ((beta + delta) n f - n) / (delta n f), here chosen to be 1/2: the weights are those
     of half the knob."""
-    t = Setup(GRID, priority=0.8, idleness_budget=1.0)
+    t = Setup(GRID, priority=0.8, budget=True, idleness_budget=1.0)
     view = t.view([START], 20.0, 5.0)
     f = _unseen_share_by_hand(view.agents[0].radius_m)
     beta = 1.0 / f - RAMP / 2.0
-    t = Setup(GRID, priority=0.8, idleness_budget=beta)
+    t = Setup(GRID, priority=0.8, budget=True, idleness_budget=beta)
     for tick in (1, 2, 3):
         t.set_tick(tick)
         t.observe([START], 20.0, 5.0)
@@ -64,7 +64,7 @@ def test_the_budget_compares_the_maps_idleness_with_the_shadow_patrols() -> None
 def test_the_shadow_keeps_the_fastest_speed_the_team_has_shown() -> None:
     """The agent flies 2 m a tick, then hovers: the shadow goes on at 2 m/s (a hovering
     team must not make the patrol slower and so its own budget larger)."""
-    t = Setup(GRID, idleness_budget=1.0)
+    t = Setup(GRID, budget=True, idleness_budget=1.0)
     for tick, x in enumerate([60.0, 62.0, 64.0, 64.0, 64.0], start=1):
         t.set_tick(tick)
         t.observe([np.array([x, 30.0])], 20.0, 5.0)
@@ -72,10 +72,13 @@ def test_the_shadow_keeps_the_fastest_speed_the_team_has_shown() -> None:
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf"), True, "1"])
-def test_bad_budgets_are_refused_and_none_is_the_default(bad) -> None:
-    assert EfePlanner().budget is None
-    with pytest.raises(ValueError, match=r"^idleness_budget: must be a number > 0 or unset"):
+def test_bad_budgets_are_refused_and_false_is_none(bad) -> None:
+    assert EfePlanner().budget is not None  # the default spends the knob within 1.05
+    assert EfePlanner(budget=False).budget is None
+    with pytest.raises(ValueError, match=r"^idleness_budget: must be a finite number > 0"):
         EfePlanner(idleness_budget=bad)
+    with pytest.raises(ValueError, match=r"^budget: must be true or false"):
+        EfePlanner(budget=1)
 
 
 def _fly(**options) -> dict:
@@ -92,9 +95,9 @@ def _fly(**options) -> dict:
 
 
 def test_a_budget_never_reached_or_always_exceeded_is_the_knob_or_coverage() -> None:
-    """Seeded flights: a budget no idleness reaches flies as no budget at the same knob;
-    one every idleness exceeds (from the first tick) flies as the knob at 0."""
-    plain = _fly(priority=0.9)
+    """Seeded flights: a budget no idleness reaches flies as none (``budget = false``) at
+    the same knob; one every idleness exceeds (from the first tick) as the knob at 0."""
+    plain = _fly(priority=0.9, budget=False)
     assert _fly(priority=0.9, idleness_budget=1e9) == plain
     coverage = _fly(priority=0.0)
     assert _fly(priority=0.9, idleness_budget=1e-9) == coverage

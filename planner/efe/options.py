@@ -46,16 +46,18 @@ class EfeOptions:
     #: a whole footprint's area, so a footprint over the map's edge or corner is worth as much as
     #: one inside over land as stale; ``False`` (the default): the staleness summed over that land.
     horizon_density: bool = False
-    # chosen on the tuning missions (seeds 1001-1004 of the seven families, depth 3):
-    # 0.7 held targets longer than 0.5 on six of them (patrol-wide 0.088 -> 0.138,
-    # town-low 0.124 -> 0.231) for at most 0.9 s more mean idleness
+    # chosen with the idleness budget on the tuning missions (seeds 1001-1004 of the seven
+    # families, depth 3): 0.9 within a budget of 1.05 met the goal's means on four families
+    # (patrol-wide, town-low, high-coarse, wide-team), 0.85 and 1 on three, as the previous
+    # default (0.7, no budget); docs/explanation/efe.md, "The idleness budget"
     #: ``rho``, the one knob between coverage and targets [-], in ``[0, 1]``: the weight
     #: ``2 (1 - rho)`` on the information gain and the horizon term, ``2 rho`` on the target
-    #: preference's term (:mod:`uavsim.planner.efe.lookahead`). 0: coverage alone (the agents never
-    #: linger on a target); 1: targets alone (with no target believed, every move is worth the same
-    #: and the agent keeps its heading); ``1/2``: the unweighted sum; the default 0.7 leans to the
-    #: targets.
-    priority: float = 0.7
+    #: preference's term (:mod:`uavsim.planner.efe.lookahead`), each tick times the share the
+    #: idleness budget leaves (``idleness_budget``). 0: coverage alone (the agents never linger on
+    #: a target); 1: targets alone while the budget allows (with no target believed, every move
+    #: is worth the same and the agent keeps its heading); ``1/2``: the unweighted sum; the
+    #: default 0.9 leans to the targets, as far as the budget lets it.
+    priority: float = 0.9
     #: ``eta``, the strength of the habit of following a patrol tour [nats per waypoint step],
     #: ``>= 0``: a first move's ``G`` grows by ``eta`` times its nadir's distance from the tour's
     #: next waypoint, in steps (:mod:`uavsim.planner.efe.habit`); 0 (the default): no habit.
@@ -63,11 +65,14 @@ class EfeOptions:
     #: The tour of the habit: ``"partition"`` (a tile per agent) or ``"cyclic"`` (one tour; the
     #: names of :data:`uavsim.planner.efe.habit.TOURS`).
     habit_tour: str = "partition"
+    #: ``False``: no idleness budget, the priority at every tick (with ``priority`` 0.7, the
+    #: previous default).
+    budget: bool = True
     #: ``beta``, the idleness budget [-], ``> 0``: the priority is spent on targets only while
-    #: the map's mean idleness is within ``beta`` times a lattice patrol's at that time, and
-    #: falls to 0 (coverage) by ``beta + 0.1`` (:mod:`uavsim.planner.efe.budget`); ``None`` (the
-    #: default): no budget, the priority at every tick.
-    idleness_budget: float | None = None
+    #: the map's mean idleness is within ``beta`` times that of a shadow of the cyclic patrol
+    #: at that time, and falls to 0 (coverage) by ``beta + 0.1``
+    #: (:mod:`uavsim.planner.efe.budget`).
+    idleness_budget: float = 1.05
     #: ``H``, the moves of a plan [-], ``>= 1``; 1 is the one-step rule.
     depth: int = 3
     #: Branches kept at each depth of the search [-], ``>= 1``.
@@ -107,15 +112,16 @@ class EfeOptions:
             habit=">= 0",
         )
         check_choice(self, "habit_tour", tuple(TOURS))
-        if self.idleness_budget is not None and not (
-            isinstance(self.idleness_budget, int | float)
-            and not isinstance(self.idleness_budget, bool)
-            and math.isfinite(self.idleness_budget)
-            and self.idleness_budget > 0
+        budget = self.idleness_budget
+        if (
+            isinstance(budget, bool)
+            or not isinstance(budget, int | float)
+            or not math.isfinite(budget)
+            or not budget > 0
         ):
-            raise ValueError(
-                f"idleness_budget: must be a number > 0 or unset, got {self.idleness_budget!r}"
-            )
+            raise ValueError(f"idleness_budget: must be a finite number > 0, got {budget!r}")
+        if not isinstance(self.budget, bool):
+            raise ValueError(f"budget: must be true or false, got {self.budget!r}")
         if not 0.0 < self.discount <= 1.0:
             raise ValueError(f"discount: must be in (0, 1], got {self.discount!r}")
         if not 0.0 <= self.priority <= 1.0:

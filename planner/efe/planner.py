@@ -115,12 +115,8 @@ class EfePlanner:
             if self.options.habit > 0
             else None
         )
-        #: the idleness budget (None: the priority at every tick, ``idleness_budget`` unset)
-        self.budget = (
-            None
-            if self.options.idleness_budget is None
-            else IdlenessBudget(self.options.idleness_budget)
-        )
+        #: the idleness budget (None: the priority at every tick, ``budget = false``)
+        self.budget = IdlenessBudget(self.options.idleness_budget) if self.options.budget else None
         self.compiled = True
 
     def reset(self, grid: Grid, n_agents: int, rng: np.random.Generator) -> None:

@@ -1,0 +1,62 @@
+"""The per-mission results stored with the docs (docs/data/evaluation.csv): complete, and
+the source of the goal tables that docs/results.md prints between its ``uavsim goal``
+markers (the command's own output, so the tables cannot drift from the data).
+
+After the data change, the tables are rewritten with::
+
+    UAVSIM_UPDATE_README=1 .venv/bin/python -m pytest tests/test_results_data.py
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from uavsim.experiments.goal import goal_table, goal_verdicts, read_results
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "docs" / "data" / "evaluation.csv"
+RESULTS = ROOT / "docs" / "results.md"
+#: ``<!-- BEGIN uavsim goal ARGS -->`` ... ``<!-- END uavsim goal -->``, ARGS the command's
+BLOCK = re.compile(
+    r"(<!-- BEGIN uavsim goal (?P<args>[^\n]*?) -->\n)(?P<body>.*?)(<!-- END uavsim goal -->)",
+    flags=re.S,
+)
+
+
+def _table(args: str) -> str:
+    """What ``uavsim goal ARGS`` prints, without its closing count."""
+    words = shlex.split(args)
+    paths = [ROOT / w for w in words if not w.startswith("--") and w.endswith(".csv")]
+    planner = words[words.index("--planner") + 1] if "--planner" in words else "efe"
+    return goal_table(goal_verdicts(read_results(paths), planner))
+
+
+def test_every_family_and_planner_has_each_seed_once() -> None:
+    rows = read_results([DATA])
+    count = Counter((r["scenario"], r.get("arm") or r["planner"], r["seed"]) for r in rows)
+    assert max(count.values()) == 1
+    arms = Counter((scenario, arm) for scenario, arm, _ in count)
+    assert set(arms.values()) == {30}  # seeds 1-30 of every family and arm
+    seeds = {int(seed) for _, _, seed in count}
+    assert seeds == set(range(1, 31))
+
+
+def test_the_goal_tables_of_the_docs_are_the_commands_output() -> None:
+    text = RESULTS.read_text(encoding="utf-8")
+    blocks = list(BLOCK.finditer(text))
+    assert blocks, "docs/results.md has no goal table markers"
+    if os.environ.get("UAVSIM_UPDATE_README") == "1":
+        new = BLOCK.sub(lambda m: m.group(1) + _table(m.group("args")) + m.group(4), text)
+        RESULTS.write_text(new, encoding="utf-8")
+        pytest.skip("docs/results.md's goal tables rewritten")
+    for m in blocks:
+        assert m.group("body") == _table(m.group("args")), (
+            f"the goal table of `uavsim goal {m.group('args')}` in docs/results.md is stale: "
+            "regenerate it with UAVSIM_UPDATE_README=1 python -m pytest tests/test_results_data.py"
+        )
