@@ -17,13 +17,13 @@ metric counts it),
 with ``I_ref``, the mean idleness the cyclic patrol (:mod:`uavsim.planner.patrol`) would
 have at that time, from a shadow patrol flown beside the mission: the patrol's tour
 through the map's footprint lattice (lanes ``1.6 r`` apart, ``r`` the team's least sensor
-radius), the ``n`` agents evenly spaced along it (from its start) and moving along it at
+radius), the team's agents evenly spaced along it (from its start) and moving along it at
 the speed ``v`` the team has shown, each seeing every cell within its sensor radius but
 those under a declared occluder (which no one sees), on a lattice of the map's cells
 about ``r / 8`` apart; ``I_ref`` is the mean over that lattice of the same ages. (A
-closed form, ``t (1 - t / 2P)`` until the tour's period ``P = L / (n v)`` and ``P / 2``
-after, was tried first: it is 1.2-1.4 times what the patrol flies, by how much its lanes'
-footprints overlap.)
+closed form, ``t (1 - t / 2P)`` until the tour's period ``P = L / (m v)`` and ``P / 2``
+after, ``L`` the tour's length and ``m`` the team's size, was tried first: it is 1.2-1.4
+times what the patrol flies, by how much its lanes' footprints overlap.)
 
 The priority of the tick is ``rho s_t`` with
 
