@@ -9,6 +9,8 @@ After the data change, the tables are rewritten with::
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import re
 import shlex
@@ -17,7 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from uavsim.experiments.goal import goal_table, goal_verdicts, read_results
+from uavsim.cli import main
+from uavsim.experiments.goal import read_results
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "evaluation.csv"
@@ -30,11 +33,17 @@ BLOCK = re.compile(
 
 
 def _table(args: str) -> str:
-    """What ``uavsim goal ARGS`` prints, without its closing count."""
-    words = shlex.split(args)
-    paths = [ROOT / w for w in words if not w.startswith("--") and w.endswith(".csv")]
-    planner = words[words.index("--planner") + 1] if "--planner" in words else "efe"
-    return goal_table(goal_verdicts(read_results(paths), planner))
+    """What ``uavsim goal ARGS`` prints in the repository's root, without its closing count."""
+    out = io.StringIO()
+    cwd = Path.cwd()
+    try:
+        os.chdir(ROOT)
+        with contextlib.redirect_stdout(out):
+            main(["goal", *shlex.split(args)])
+    finally:
+        os.chdir(cwd)
+    table, _count = out.getvalue().split("\nmet on ")
+    return table
 
 
 def test_every_family_and_planner_has_each_seed_once() -> None:

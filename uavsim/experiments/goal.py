@@ -29,13 +29,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from uavsim.errors import ConfigError
 from uavsim.experiments.stats import (
     arms_by_scenario,
     bootstrap_interval,
     fmt,
+    median_interval,
     numbers,
     paired_differences,
 )
@@ -209,8 +208,8 @@ def goal_verdicts(
 
 
 def _median(group: Sequence[Mapping[str, Any]]) -> float:
-    x = numbers(r.get(IDLENESS) for r in group)
-    return float(np.median(x)) if x.size else math.nan
+    """The median mean idleness of an arm [s] (the summaries' median; NaN for none)."""
+    return median_interval(r.get(IDLENESS) for r in group).value
 
 
 def goal_table(verdicts: Sequence[GoalVerdict]) -> str:

@@ -90,15 +90,18 @@ def _csv(points: Sequence[ParetoPoint]) -> str:
     return buf.getvalue()
 
 
+#: The keys the trade-off's own runs sweep, each with the flag that gives it.
+_SWEPT = {
+    "planner.name": "--planners",
+    "seed": "--seeds",
+    f"planner.options.{KNOB[1]}": "--priorities",
+}
+
+
 def _settings(settings: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
     """The settings of every run, checked: the keys the trade-off sweeps are its own."""
-    own = {
-        "planner.name": "--planners",
-        "seed": "--seeds",
-        f"planner.options.{KNOB[1]}": "--priorities",
-    }
     for key in settings:
-        flag = own.get(full_path(key))
+        flag = _SWEPT.get(full_path(key))
         if flag is not None:
             raise ConfigError(f"--set {key}: swept by the trade-off's runs (give it with {flag})")
     return tuple(settings.items())
@@ -109,13 +112,12 @@ def _knob_settings(
 ) -> tuple[tuple[str, Any], ...]:
     """The knob's own settings, checked: the swept keys would overwrite them silently."""
     everywhere = {full_path(k) for k, _ in fixed}
-    swept = {full_path("planner"), f"planner.options.{KNOB[1]}"}
     for key in knob_settings:
         path = full_path(key)
-        if path in swept:
+        if path in _SWEPT:
             raise ConfigError(
-                f"--knob-set {key}: swept by the knob's runs (the planner is {KNOB[0]}, "
-                "its priorities are --priorities)"
+                f"--knob-set {key}: swept by the knob's runs (the planner is {KNOB[0]}; "
+                f"give it with {_SWEPT[path]})"
             )
         if path in everywhere:
             raise ConfigError(f"--knob-set {key}: also given to --set (give it once)")
