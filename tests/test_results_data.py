@@ -21,6 +21,7 @@ import pytest
 
 from uavsim.cli import main
 from uavsim.experiments.goal import read_results
+from uavsim.planner.registry import PLANNERS
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "evaluation.csv"
@@ -54,6 +55,13 @@ def test_every_family_and_planner_has_each_seed_once() -> None:
     assert set(arms.values()) == {30}  # seeds 1-30 of every family and arm
     seeds = {int(seed) for _, _, seed in count}
     assert seeds == set(range(1, 31))
+    # every family flown by every built-in planner (plug-ins installed beside are not)
+    builtin = {name for name in PLANNERS if PLANNERS.entry(name).source == "built-in"}
+    by_family: dict[str, set[str]] = {}
+    for scenario, arm in arms:
+        by_family.setdefault(scenario, set()).add(arm)
+    assert len(by_family) == 7
+    assert all(planners == builtin for planners in by_family.values())
 
 
 def test_the_goal_tables_of_the_docs_are_the_commands_output() -> None:
