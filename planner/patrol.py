@@ -57,6 +57,7 @@ __all__ = [
     "PartitionPatrolPlanner",
     "PatrolOptions",
     "Tour",
+    "follow_tour",
     "lattice_tour",
     "tile_centres",
 ]
@@ -200,9 +201,27 @@ class _TourFollower:
             if float(np.hypot(*(slot - agent.position_xy))) > max(reach_m, 0.5 * agent.step_m):
                 return carrot(agent.position_xy, slot, agent.step_m)
             s = self.slots[k]
-        s = tour.project(agent.position_xy, s, 2.0 * agent.step_m)
+        s, waypoint = follow_tour(tour, agent.position_xy, s, agent.step_m)
         self.position[k] = s
-        return tour.point_at(s + agent.step_m)
+        return waypoint
+
+
+def follow_tour(
+    tour: Tour, position_xy: np.ndarray, s_m: float, step_m: float
+) -> tuple[float, np.ndarray]:
+    """The patrols' rule along a tour: the agent's place, its position projected on the
+    tour within two steps ahead of its last place ``s_m`` [m], and the waypoint one step
+    ``step_m`` [m] beyond it (so the agent cuts the tour's corners by up to a step).
+
+    Returns
+    -------
+    s : float
+        The new place on the tour (arc length, unwrapped) [m].
+    waypoint : ndarray, shape (2,)
+        The next waypoint [m].
+    """
+    s = tour.project(position_xy, s_m, 2.0 * step_m)
+    return s, tour.point_at(s + step_m)
 
 
 def _spread_on_tour(tour: Tour, positions_xy: np.ndarray, phases: int = 64) -> list[float]:

@@ -10,9 +10,10 @@ from test_efe import Setup
 from uavsim.mission.loop import run_mission
 from uavsim.models.grid import Grid
 from uavsim.planner.efe import EfePlanner
-from uavsim.planner.efe.budget import PATROL_SPACING, RAMP
+from uavsim.planner.efe.budget import PATROL_SPACING, RAMP, IdlenessBudget
 from uavsim.planner.efe.lookahead import Weights
-from uavsim.planner.patrol import lattice_tour
+from uavsim.planner.patrol import CyclicPatrolPlanner, lattice_tour
+from uavsim.planner.protocol import PlannerView
 from uavsim.scenario import load_scenario, with_settings
 
 GRID = Grid(rows=60, cols=120, cell_m=1.0)
@@ -71,6 +72,58 @@ def test_the_shadow_keeps_the_fastest_speed_the_team_has_shown() -> None:
     assert t.planner.budget.speed_m_s == pytest.approx(2.0)
 
 
+def test_the_shadow_follows_the_tour_at_the_speed_shown() -> None:
+    """The shadow starts at the tour's first vertex and, once the agent has flown 2 m a
+    tick, moves 2 m a tick along the tour's first lane (toward its aim a waypoint step
+    ahead, on the lane while the lane goes on)."""
+    t = Setup(GRID, budget=True, idleness_budget=1.0)
+    radius = t.view([START], 20.0, 5.0).agents[0].radius_m
+    tour = lattice_tour((0.0, 120.0, 0.0, 60.0), PATROL_SPACING * radius)
+    lane = (tour[1] - tour[0]) / np.hypot(*(tour[1] - tour[0]))
+    for tick in range(1, 6):
+        t.set_tick(tick)
+        t.observe([START + np.array([2.0 * tick, 0.0])], 20.0, 5.0)
+        moved = 2.0 * (tick - 1)  # no speed is shown before the second view
+        assert t.planner.budget.shadow_xy[0] == pytest.approx(tour[0] + moved * lane)
+    # at the first corner it cuts inside, as the patrol does: its aim is on the next lane
+    # while it is within a step of the corner, so it leaves the tour there
+    corner, after = tour[1], tour[2]
+    turn = (after - corner) / np.hypot(*(after - corner))
+    off = []
+    for tick in range(6, int(np.hypot(*(corner - tour[0])) / 2.0) + 8):
+        t.set_tick(tick)
+        t.observe([START], 20.0, 5.0)
+        rel = t.planner.budget.shadow_xy[0] - corner
+        off.append(min(abs(rel @ turn), abs(rel @ lane)))  # distance from the two lanes
+    assert max(off) > 1.0
+
+
+class _WatchedPatrol(CyclicPatrolPlanner):
+    """The cyclic patrol, with a budget watching its flight (the shadow beside the real)."""
+
+    def reset(self, grid: Grid, n_agents: int, rng: np.random.Generator) -> None:
+        super().reset(grid, n_agents, rng)
+        self.watch = IdlenessBudget(1.0)
+        self.flown: list[float] = []
+        self.shadow: list[float] = []
+
+    def plan(self, view: PlannerView) -> np.ndarray:
+        self.watch.observe(view)
+        self.flown.append(self.watch.idleness_s)
+        self.shadow.append(self.watch.reference_s)
+        return super().plan(view)
+
+
+def test_the_shadows_idleness_is_the_cyclic_patrols_own() -> None:
+    """The reference is the patrol: on the paper's mission flown by the cyclic patrol,
+    the shadow's mean idleness is within 5 % of the one the patrol leaves (0.97 times)."""
+    patrol = _WatchedPatrol()
+    scenario = with_settings(load_scenario("paper"), {"output.figures": False})
+    run_mission(scenario, planner=patrol)
+    ratio = np.mean(patrol.shadow) / np.mean(patrol.flown)
+    assert 0.95 <= ratio <= 1.05
+
+
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf"), True, "1"])
 def test_bad_budgets_are_refused_and_false_is_none(bad) -> None:
     assert EfePlanner().budget is not None  # the default spends the knob within 1.05
@@ -101,4 +154,5 @@ def test_a_budget_never_reached_or_always_exceeded_is_the_knob_or_coverage() -> 
     assert _fly(priority=0.9, idleness_budget=1e9) == plain
     coverage = _fly(priority=0.0)
     assert _fly(priority=0.9, idleness_budget=1e-9) == coverage
+    assert _fly(priority=0.0, budget=False) == coverage  # at 0 nothing to withhold
     assert coverage != plain  # the knob matters on this mission, so the two say something

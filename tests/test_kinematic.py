@@ -173,7 +173,15 @@ TOLERANCES = {
     "settings",
     [
         {"planner.name": "aif"},
-        {"planner.name": "efe", "planner.options.depth": 1, "planner.options.priority": 0.5},
+        # the efe this test was written for: one move, the knob at 1/2 and no idleness budget
+        # (the budget's share follows the speed the team shows, so it turns the two vehicles'
+        # small differences into different choices: 5 % apart in path length on this mission)
+        {
+            "planner.name": "efe",
+            "planner.options.depth": 1,
+            "planner.options.priority": 0.5,
+            "planner.options.budget": False,
+        },
     ],
     ids=["aif", "efe"],
 )

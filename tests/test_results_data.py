@@ -1,5 +1,6 @@
-"""The per-mission results stored with the docs (docs/data/evaluation.csv): complete, and
-the source of the goal tables that docs/results.md prints between its ``uavsim goal``
+"""The per-mission results stored with the docs (docs/data/evaluation.csv, seeds 1-30, and
+docs/data/tuning.csv, the tuning seeds 1001-1010): complete, and the source of the goal
+tables that docs/results.md and docs/explanation/efe.md print between their ``uavsim goal``
 markers (the command's own output, so the tables cannot drift from the data).
 
 After the data change, the tables are rewritten with::
@@ -24,8 +25,13 @@ from uavsim.experiments.goal import read_results
 from uavsim.planner.registry import PLANNERS
 
 ROOT = Path(__file__).resolve().parent.parent
-DATA = ROOT / "docs" / "data" / "evaluation.csv"
-RESULTS = ROOT / "docs" / "results.md"
+#: each stored file and the seeds it holds
+DATA = {
+    ROOT / "docs" / "data" / "evaluation.csv": range(1, 31),
+    ROOT / "docs" / "data" / "tuning.csv": range(1001, 1011),
+}
+#: the pages that print goal tables of them
+PAGES = [ROOT / "docs" / "results.md", ROOT / "docs" / "explanation" / "efe.md"]
 #: ``<!-- BEGIN uavsim goal ARGS -->`` ... ``<!-- END uavsim goal -->``, ARGS the command's
 BLOCK = re.compile(
     r"(<!-- BEGIN uavsim goal (?P<args>[^\n]*?) -->\n)(?P<body>.*?)(<!-- END uavsim goal -->)",
@@ -47,14 +53,15 @@ def _table(args: str) -> str:
     return table
 
 
-def test_every_family_and_planner_has_each_seed_once() -> None:
-    rows = read_results([DATA])
+@pytest.mark.parametrize("path", list(DATA), ids=lambda p: p.name)
+def test_every_family_and_planner_has_each_seed_once(path: Path) -> None:
+    rows = read_results([path])
     count = Counter((r["scenario"], r.get("arm") or r["planner"], r["seed"]) for r in rows)
     assert max(count.values()) == 1
     arms = Counter((scenario, arm) for scenario, arm, _ in count)
-    assert set(arms.values()) == {30}  # seeds 1-30 of every family and arm
+    assert set(arms.values()) == {len(DATA[path])}  # every seed of every family and arm
     seeds = {int(seed) for _, _, seed in count}
-    assert seeds == set(range(1, 31))
+    assert seeds == set(DATA[path])
     # every family flown by every built-in planner (plug-ins installed beside are not)
     builtin = {name for name in PLANNERS if PLANNERS.entry(name).source == "built-in"}
     by_family: dict[str, set[str]] = {}
@@ -64,16 +71,17 @@ def test_every_family_and_planner_has_each_seed_once() -> None:
     assert all(planners == builtin for planners in by_family.values())
 
 
-def test_the_goal_tables_of_the_docs_are_the_commands_output() -> None:
-    text = RESULTS.read_text(encoding="utf-8")
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_the_goal_tables_of_the_docs_are_the_commands_output(page: Path) -> None:
+    text = page.read_text(encoding="utf-8")
     blocks = list(BLOCK.finditer(text))
-    assert blocks, "docs/results.md has no goal table markers"
+    assert blocks, f"{page.name} has no goal table markers"
     if os.environ.get("UAVSIM_UPDATE_README") == "1":
         new = BLOCK.sub(lambda m: m.group(1) + _table(m.group("args")) + m.group(4), text)
-        RESULTS.write_text(new, encoding="utf-8")
-        pytest.skip("docs/results.md's goal tables rewritten")
+        page.write_text(new, encoding="utf-8")
+        pytest.skip(f"{page.name}'s goal tables rewritten")
     for m in blocks:
         assert m.group("body") == _table(m.group("args")), (
-            f"the goal table of `uavsim goal {m.group('args')}` in docs/results.md is stale: "
+            f"the goal table of `uavsim goal {m.group('args')}` in {page.name} is stale: "
             "regenerate it with UAVSIM_UPDATE_README=1 python -m pytest tests/test_results_data.py"
         )

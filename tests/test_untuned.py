@@ -3,8 +3,8 @@ old rule, and gone with the new one.
 
 - ``efe`` parked beside buildings: cells it can never see kept the full information
   value of unseen ground. With the old rule (``occlusion = false``, and no horizon
-  term, ``c = 4``) it still parks on an ``urban`` mission; with
-  it on, it flies the map.
+  term, ``c = 4``; one move, the unweighted sum, no idleness budget) it still parks on
+  an ``urban`` mission; with it on, it flies the map.
 - ``aif`` rode the map's edge: the argmin sat on the clipped edge and the waypoint was
   clipped onto it. With the edge band off (``edge_margin_fraction = 0``) it still does on
   a ``paper-random`` mission; on, it never comes within 10 m of the edge in the second
@@ -60,6 +60,10 @@ def test_efe_no_longer_parks_beside_buildings() -> None:
         "planner.options.occlusion": False,
         "planner.options.horizon_weight": 0.0,
         "planner.options.target_preference": 4.0,
+        # and what came after it: one move, the unweighted sum, no idleness budget
+        "planner.options.depth": 1,
+        "planner.options.priority": 0.5,
+        "planner.options.budget": False,
     }
     scenario, old = fly("urban", 1003, {**base, **old_rule})
     assert scenario.occluders and parked(old) == 1.0  # the failure, reproduced

@@ -17,13 +17,18 @@ metric counts it),
 with ``I_ref``, the mean idleness the cyclic patrol (:mod:`uavsim.planner.patrol`) would
 have at that time, from a shadow patrol flown beside the mission: the patrol's tour
 through the map's footprint lattice (lanes ``1.6 r`` apart, ``r`` the team's least sensor
-radius), the team's agents evenly spaced along it (from its start) and moving along it at
-the speed ``v`` the team has shown, each seeing every cell within its sensor radius but
-those under a declared occluder (which no one sees), on a lattice of the map's cells
-about ``r / 8`` apart; ``I_ref`` is the mean over that lattice of the same ages. (A
-closed form, ``t (1 - t / 2P)`` until the tour's period ``P = L / (m v)`` and ``P / 2``
-after, ``L`` the tour's length and ``m`` the team's size, was tried first: it is 1.2-1.4
-times what the patrol flies, by how much its lanes' footprints overlap.)
+radius), the team's agents evenly spaced along it (from its start), each following it by
+the patrols' own rule (:func:`uavsim.planner.patrol.follow_tour`: its place the nearest
+point of the tour within two waypoint steps ahead, its aim one step beyond, so it cuts the
+corners as the patrol does) and moving toward that aim at the speed ``v`` the team has
+shown, each seeing every cell within its sensor radius but those under a declared occluder
+(which no one sees), on a lattice of the map's cells about ``r / 8`` apart; ``I_ref`` is
+the mean over that lattice of the same ages. (A closed form, ``t (1 - t / 2P)`` until the
+tour's period ``P = L / (m v)`` and ``P / 2`` after, ``L`` the tour's length and ``m`` the
+team's size, was tried first: it is 1.2-1.4 times what the patrol flies, by how much its
+lanes' footprints overlap. A shadow moving along the tour itself, corners and all, was
+1.06 times on `paper-random`'s tuning missions, whose single agent's waypoint step is half
+its lanes' spacing.)
 
 The priority of the tick is ``rho s_t`` with
 
@@ -51,7 +56,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavsim.models.scene import footprint_mask
-from uavsim.planner.patrol import PatrolOptions, Tour, lattice_tour
+from uavsim.planner.patrol import PatrolOptions, Tour, follow_tour, lattice_tour
 from uavsim.planner.protocol import PlannerView
 
 __all__ = ["PATROL_SPACING", "RAMP", "IdlenessBudget"]
@@ -81,6 +86,7 @@ class IdlenessBudget:
         self._speed = 0.0
         self._tour: Tour | None = None
         self._arc = np.zeros(0)
+        self._shadow_xy = np.zeros((0, 2))
         self._cells = np.zeros((0, 2))
         self._visible = np.zeros(0, dtype=bool)
         self._shadow_seen = np.zeros(0, dtype=np.int64)
@@ -88,6 +94,12 @@ class IdlenessBudget:
         self.idleness_s = 0.0
         self.reference_s = 0.0
         self.share = 1.0
+
+    @property
+    def shadow_xy(self) -> np.ndarray:
+        """Where the shadow patrol's agents are [m], shape (n, 2) (empty before the tour is
+        laid out)."""
+        return self._shadow_xy.copy()
 
     @property
     def speed_m_s(self) -> float:
@@ -101,6 +113,7 @@ class IdlenessBudget:
         )
         n = len(view.agents)
         self._arc = self._tour.length_m * np.arange(n) / n
+        self._shadow_xy = np.array([self._tour.point_at(float(a)) for a in self._arc])
         stride = max(1, int(radius_m / (8.0 * grid.cell_m)))
         xs, ys = grid.cell_centers_x[::stride], grid.cell_centers_y[::stride]
         gx, gy = np.meshgrid(xs, ys)
@@ -112,12 +125,18 @@ class IdlenessBudget:
     def _fly_shadow(self, view: PlannerView, radii: np.ndarray) -> None:
         tour = self._tour
         assert tour is not None
-        self._arc = self._arc + self._speed * view.dt_s
-        for arc, r in zip(self._arc, radii, strict=True):
+        reach = self._speed * view.dt_s
+        for k, (agent, r) in enumerate(zip(view.agents, radii, strict=True)):
+            self._arc[k], aim = follow_tour(
+                tour, self._shadow_xy[k], float(self._arc[k]), agent.step_m
+            )
+            gap = aim - self._shadow_xy[k]
+            dist = float(np.hypot(*gap))
+            if dist > 0:
+                self._shadow_xy[k] = self._shadow_xy[k] + gap * min(1.0, reach / dist)
             if not r > 0:
                 continue
-            p = tour.point_at(float(arc))
-            d2 = np.sum((self._cells - p) ** 2, axis=1)
+            d2 = np.sum((self._cells - self._shadow_xy[k]) ** 2, axis=1)
             self._shadow_seen[(d2 <= r * r) & self._visible] = view.tick
 
     def observe(self, view: PlannerView) -> float:

@@ -49,8 +49,9 @@ class EfeOptions:
     # chosen with the idleness budget on the tuning missions (seeds 1001-1004 of the seven
     # families, depth 3): 0.9 within a budget of 1.05 met the goal's means on four families
     # (patrol-wide, town-low, high-coarse, wide-team), 0.85 on three and 1 on two (at a
-    # budget of 1: 0.9 two, 1 three), the previous default (0.7, no budget) three;
-    # docs/explanation/efe.md, "The idleness budget"
+    # budget of 1: 0.9 two, 1 three), the previous default (0.7, no budget) three; with the
+    # shadow that cuts the tour's corners as the patrol does, 0.9 within 1.05 five (within
+    # 1.1 four); docs/explanation/efe.md, "The idleness budget", "The shadow's corners"
     #: ``rho``, the one knob between coverage and targets [-], in ``[0, 1]``: the weight
     #: ``2 (1 - rho)`` on the information gain and the horizon term, ``2 rho`` on the target
     #: preference's term (:mod:`uavsim.planner.efe.lookahead`), each tick times the share the
