@@ -27,8 +27,8 @@ the mean over that lattice of the same ages. (A closed form, ``t (1 - t / 2P)`` 
 tour's period ``P = L / (m v)`` and ``P / 2`` after, ``L`` the tour's length and ``m`` the
 team's size, was tried first: it is 1.2-1.4 times what the patrol flies, by how much its
 lanes' footprints overlap. A shadow moving along the tour itself, corners and all, was
-1.06 times on `paper-random`'s tuning missions, whose single agent's waypoint step is half
-its lanes' spacing.)
+1.06 times on `paper-random`'s tuning missions, where one agent cuts each corner by up to
+its 50 m waypoint step between lanes 160 m apart.)
 
 The priority of the tick is ``rho s_t`` with
 
