@@ -56,6 +56,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavsim.models.scene import footprint_mask
+from uavsim.planner.baselines import carrot
 from uavsim.planner.patrol import PatrolOptions, Tour, follow_tour, lattice_tour
 from uavsim.planner.protocol import PlannerView
 
@@ -130,10 +131,7 @@ class IdlenessBudget:
             self._arc[k], aim = follow_tour(
                 tour, self._shadow_xy[k], float(self._arc[k]), agent.step_m
             )
-            gap = aim - self._shadow_xy[k]
-            dist = float(np.hypot(*gap))
-            if dist > 0:
-                self._shadow_xy[k] = self._shadow_xy[k] + gap * min(1.0, reach / dist)
+            self._shadow_xy[k] = carrot(self._shadow_xy[k], aim, reach)
             if not r > 0:
                 continue
             d2 = np.sum((self._cells - self._shadow_xy[k]) ** 2, axis=1)
