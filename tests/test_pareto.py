@@ -205,3 +205,62 @@ def test_failed_runs_are_said_on_stderr_even_when_quiet(
     assert captured.err.strip().splitlines() == [
         f"uavsim: 3 run(s) failed, left out of the table (see {tmp_path}/*/runs/*/error.txt)"
     ]
+
+
+def _stored_csv(path: Path, rows: list[tuple[str, int, float, float]]) -> Path:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["scenario", "seed", "planner", "target_hold_fraction", "mean_idleness_s"])
+        writer.writerows(rows)
+    return path
+
+
+def test_the_others_can_come_from_runs_already_flown(tmp_path: Path) -> None:
+    """``--others FILE``: the other planners' points are the medians of their stored rows of
+    this mission and these seeds (other missions, seeds and planners in the file left out);
+    only the knob flies."""
+    keys = ("scenario", "seed", "planner", "target_hold_fraction", "mean_idleness_s")
+    rows = [
+        dict(zip(keys, values, strict=True))
+        for values in [
+            ("quick", "1", "cyclic", "0.2", "30.0"),
+            ("quick", "2", "cyclic", "0.4", "34.0"),
+            ("quick", "3", "cyclic", "0.9", "90.0"),  # another seed
+            ("strip", "1", "cyclic", "0.9", "90.0"),  # another mission
+            ("quick", "1", "random", "0.9", "90.0"),  # a planner not asked for
+        ]
+    ]
+    out = tmp_path / "pareto"
+    result = run_pareto(
+        "scenario", "quick", [1, 2], out, priorities=[0.5], planners=["cyclic"],
+        knob_settings={"timing.duration_s": 4.0}, workers=1, stored=rows, stored_name="x.csv",
+    )  # fmt: skip
+    knob, cyclic = result.points
+    assert knob.arm == "efe, priority=0.5" and knob.hold.n == 2
+    assert cyclic.arm == "cyclic" and cyclic.hold.n == 2
+    assert cyclic.hold.value == pytest.approx(0.3) and cyclic.idleness.value == 32.0
+    assert (out / "knob" / "results.csv").is_file() and not (out / "planners").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--seeds", "1:3"], "no run of cyclic on quick, seed 3"),
+        (["--planners", "cyclic,random"], "no run of random on quick, seed 1"),
+        (["--set", "timing.duration_s=5"], "--set timing.duration_s cannot reach runs"),
+    ],
+)
+def test_stored_others_that_do_not_cover_the_curve_are_refused(
+    tmp_path, capsys, argv, needle
+) -> None:
+    stored = _stored_csv(tmp_path / "s.csv", [])
+    with stored.open("a", newline="") as fh:
+        csv.writer(fh).writerows([("quick", s, "cyclic", 0.1, 30.0) for s in (1, 2)])
+    out = tmp_path / "p"
+    base = ["pareto", "quick", "--out", str(out), "--others", str(stored)]
+    code = main([*base, "--seeds", "1:2", "--planners", "cyclic", *argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and needle in err[0] and str(stored) in err[0]
+    assert not out.exists()
+    assert main([*base[:-1], str(tmp_path / "none.csv")]) == 2
+    assert "no such results file" in capsys.readouterr().err

@@ -1,7 +1,8 @@
 """The per-mission results stored with the docs (docs/data/evaluation.csv, seeds 1-30, and
 docs/data/tuning.csv, the tuning seeds 1001-1010): complete, and the source of the goal
 tables that docs/results.md and docs/explanation/efe.md print between their ``uavsim goal``
-markers (the command's own output, so the tables cannot drift from the data).
+markers (the command's own output, so the tables cannot drift from the data), and of the
+medians table typed into docs/results.md (each of its cells checked against the data).
 
 After the data change, the tables are rewritten with::
 
@@ -85,3 +86,44 @@ def test_the_goal_tables_of_the_docs_are_the_commands_output(page: Path) -> None
             f"the goal table of `uavsim goal {m.group('args')}` in {page.name} is stale: "
             "regenerate it with UAVSIM_UPDATE_README=1 python -m pytest tests/test_results_data.py"
         )
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
+def test_the_medians_table_of_the_default_is_the_datas() -> None:
+    """results.md's medians of this default (and the others' lowest idleness and longest
+    hold) are typed from docs/data/evaluation.csv: each cell is what the data gives."""
+    from uavsim.experiments.stats import arms_by_scenario, fmt, median_interval
+
+    text = (ROOT / "docs" / "results.md").read_text(encoding="utf-8").splitlines()
+    head = next(i for i, line in enumerate(text) if line.startswith("| family | this default |"))
+    columns = _cells(text[head])
+    groups = arms_by_scenario(read_results([ROOT / "docs" / "data" / "evaluation.csv"]))
+
+    def median(rows: list, metric: str) -> float:
+        return median_interval(r[metric] for r in rows).value
+
+    checked = 0
+    for line in text[head + 2 :]:
+        if not line.startswith("|"):
+            break
+        cells = dict(zip(columns, _cells(line), strict=True))
+        arms = groups[cells["family"].strip("`")]
+
+        hold = median_interval(r["target_hold_fraction"] for r in arms["efe"])
+        idle = median_interval(r["mean_idleness_s"] for r in arms["efe"])
+        assert cells["this default"] == (
+            f"{fmt(hold.value)} [{fmt(hold.lo)}, {fmt(hold.hi)}] / "
+            f"{fmt(idle.value)} [{fmt(idle.lo)}, {fmt(idle.hi)}]"
+        ), cells["family"]
+        others = [a for a in arms if a != "efe"]
+        idle_of = {a: median(arms[a], "mean_idleness_s") for a in others}
+        hold_of = {a: median(arms[a], "target_hold_fraction") for a in others}
+        lowest = min(idle_of, key=idle_of.__getitem__)
+        longest = max(hold_of, key=hold_of.__getitem__)
+        assert cells["the lowest idleness of the others"] == f"`{lowest}` {fmt(idle_of[lowest])}"
+        assert cells["the longest hold of the others"] == f"`{longest}` {fmt(hold_of[longest])}"
+        checked += 1
+    assert checked == len(groups) == 7

@@ -35,6 +35,14 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=Path, default=None, help="folder (default runs/pareto-MISSION; resumed)"
     )
+    parser.add_argument(
+        "--others",
+        type=Path,
+        default=None,
+        metavar="RESULTS.csv",
+        help="take the other planners' points from runs already flown (a sweep's "
+        "results.csv, or docs/data/evaluation.csv) instead of flying them",
+    )
     add_where(parser, "local processes (default: the CPU count)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     add_set_option(parser, "set in every run, as a sweep's [set] table")
@@ -82,6 +90,7 @@ def _source(mission: str) -> str:
 def run_command(args: argparse.Namespace) -> int:
     """Fly the curve and the planners; print the table."""
     from uavsim.cli._settings import parse_settings
+    from uavsim.experiments.goal import read_results
     from uavsim.experiments.pareto import run_pareto
     from uavsim.output.progress import progress_bar
 
@@ -91,6 +100,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.planners is not None:
         planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     out = args.out or Path("runs") / f"pareto-{Path(args.mission).stem}"
+    stored = None if args.others is None else read_results([args.others])
     result = run_pareto(
         _source(args.mission),
         args.mission,
@@ -103,6 +113,8 @@ def run_command(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         progress=progress_bar(not args.quiet, "run"),
+        stored=stored,
+        stored_name=str(args.others),
     )
     if not args.quiet:
         print(f"wrote {result.out_dir}/pareto.md, pareto.csv, pareto.png")

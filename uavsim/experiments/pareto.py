@@ -137,6 +137,8 @@ def run_pareto(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
+    stored: Sequence[Mapping[str, Any]] | None = None,
+    stored_name: str = "stored",
 ) -> ParetoResult:
     """Fly the knob's curve and the other planners on the same missions; write the table
     and the figure (see the module docstring).
@@ -164,6 +166,14 @@ def run_pareto(
         planners would refuse. Neither the planner nor the knob itself.
     workers, scheduler, progress
         As :func:`uavsim.experiments.sweep.run_sweep`.
+    stored : sequence of mapping, optional
+        Results rows already flown (``uavsim pareto --others FILE``: a sweep's
+        ``results.csv``, or ``docs/data/evaluation.csv``): the other planners' points are
+        taken from their rows of this mission (``scenario`` the mission's name, a file's
+        stem) and these seeds instead of flying them; only the knob flies. Every other
+        planner needs one row of every seed.
+    stored_name : str
+        What to call ``stored`` in errors (its file).
 
     Raises
     ------
@@ -194,6 +204,11 @@ def run_pareto(
             raise ConfigError(f"--planners: unknown planner {planner!r}; known: {known}")
     fixed = _settings(settings or {})
     knob_fixed = _knob_settings(knob_settings or {}, fixed)
+    if stored is not None and fixed:
+        raise ConfigError(
+            f"--others {stored_name}: --set {fixed[0][0]} cannot reach runs already flown "
+            "(give the knob's runs what the stored ones were flown with by --knob-set)"
+        )
     mission = ((source, (name,)), ("seed", tuple(int(s) for s in seeds)))
     knob_spec = SweepSpec(
         name=f"pareto-knob-{Path(name).stem}",
@@ -209,18 +224,24 @@ def run_pareto(
     # written: an option only efe knows, set in every run, is refused by the other planners'
     # (each sweep takes its keys from here, so no scenario is built twice)
     knob_keys = run_keys(knob_spec.jobs())
-    planner_keys = run_keys(planner_spec.jobs())
+    planner_keys = None if stored is not None else run_keys(planner_spec.jobs())
+    other_rows: Sequence[Mapping[str, Any]] = (
+        () if stored is None else _stored_rows(stored, stored_name, name, seeds, others)
+    )
     out = Path(out_dir)
     knob = run_sweep(
         knob_spec, out / "knob", workers=workers, scheduler=scheduler, progress=progress,
         figures=False, keys=knob_keys,
     )  # fmt: skip
-    rest = run_sweep(
-        planner_spec, out / "planners", workers=workers, scheduler=scheduler,
-        progress=progress, figures=False, keys=planner_keys,
-    )  # fmt: skip
+    failed = len(knob.failed)
+    if planner_keys is not None:
+        rest = run_sweep(
+            planner_spec, out / "planners", workers=workers, scheduler=scheduler,
+            progress=progress, figures=False, keys=planner_keys,
+        )  # fmt: skip
+        other_rows, failed = rest.rows, failed + len(rest.failed)
     knob_rows = [{**r, "priority": r[f"planner.options.{KNOB[1]}"]} for r in knob.rows]
-    points = pareto_points(knob_rows, rest.rows)
+    points = pareto_points(knob_rows, other_rows)
     table = _table(points)
     title = f"{name} ({source}), seeds {min(seeds)}-{max(seeds)}"
     atomic_write_text(
@@ -232,4 +253,41 @@ def run_pareto(
     )
     atomic_write_text(out / "pareto.csv", _csv(points))
     plot_pareto(points, out / "pareto.png", title)
-    return ParetoResult(out, tuple(points), table, len(knob.failed) + len(rest.failed))
+    return ParetoResult(out, tuple(points), table, failed)
+
+
+def _stored_rows(
+    rows: Sequence[Mapping[str, Any]],
+    source_name: str,
+    mission: str,
+    seeds: Sequence[int],
+    planners: Sequence[str],
+) -> list[Mapping[str, Any]]:
+    """The stored rows of ``planners`` on ``mission`` at ``seeds``, one per planner and
+    seed, in the planners' order (a :class:`ConfigError` naming the file, the planner and
+    the seed for one missing or twice)."""
+    scenario = Path(mission).stem
+    wanted = {int(s) for s in seeds}
+    picked: dict[tuple[str, int], Mapping[str, Any]] = {}
+    for row in rows:
+        planner = str(row.get("planner", ""))
+        if str(row.get("scenario")) != scenario or planner not in planners:
+            continue
+        try:
+            seed = int(str(row.get("seed")))
+        except ValueError:
+            continue
+        if seed not in wanted:
+            continue
+        if (planner, seed) in picked:
+            raise ConfigError(
+                f"--others {source_name}: two runs of {planner} on {scenario}, seed {seed}"
+            )
+        picked[(planner, seed)] = row
+    for planner in planners:
+        for seed in sorted(wanted):
+            if (planner, seed) not in picked:
+                raise ConfigError(
+                    f"--others {source_name}: no run of {planner} on {scenario}, seed {seed}"
+                )
+    return [picked[(p, s)] for p in planners for s in sorted(wanted)]
