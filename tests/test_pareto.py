@@ -224,7 +224,7 @@ def test_the_others_can_come_from_runs_already_flown(tmp_path: Path) -> None:
         dict(zip(keys, values, strict=True))
         for values in [
             ("quick", "1", "cyclic", "0.2", "30.0"),
-            ("quick", "2", "cyclic", "0.4", "34.0"),
+            ("missions/quick.toml", "2", "cyclic", "0.4", "34.0"),  # a file's stem: one
             ("quick", "3", "cyclic", "0.9", "90.0"),  # another seed
             ("strip", "1", "cyclic", "0.9", "90.0"),  # another mission
             ("quick", "1", "random", "0.9", "90.0"),  # a planner not asked for

@@ -169,8 +169,9 @@ def run_pareto(
     stored : sequence of mapping, optional
         Results rows already flown (``uavsim pareto --others FILE``: a sweep's
         ``results.csv``, or ``docs/data/evaluation.csv``): the other planners' points are
-        taken from their rows of this mission (``scenario`` the mission's name, a file's
-        stem) and these seeds instead of flying them; only the knob flies. Every other
+        taken from their rows of this mission (a ``scenario`` of the mission's name, or
+        of a file's with the same stem: ``my-family.toml`` and ``specs/my-family.toml``
+        are one) and these seeds instead of flying them; only the knob flies. Every other
         planner needs one row of every seed.
     stored_name : str
         What to call ``stored`` in errors (its file).
@@ -266,12 +267,12 @@ def _stored_rows(
     """The stored rows of ``planners`` on ``mission`` at ``seeds``, one per planner and
     seed, in the planners' order (a :class:`ConfigError` naming the file, the planner and
     the seed for one missing or twice)."""
-    scenario = Path(mission).stem
+    scenario = Path(mission).stem  # a sweep writes a file as it was given: a/b.toml
     wanted = {int(s) for s in seeds}
     picked: dict[tuple[str, int], Mapping[str, Any]] = {}
     for row in rows:
         planner = str(row.get("planner", ""))
-        if str(row.get("scenario")) != scenario or planner not in planners:
+        if Path(str(row.get("scenario"))).stem != scenario or planner not in planners:
             continue
         try:
             seed = int(str(row.get("seed")))
