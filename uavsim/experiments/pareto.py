@@ -5,7 +5,9 @@ The ``efe`` planner's one option ``priority`` (``rho`` in [0, 1]) moves it from 
 (low idleness) to targets (high hold). :func:`run_pareto` flies it at every priority
 asked for and every other planner on the same missions (a scenario or a family, seeds
 ``A..B``), as two sweeps in one folder (``DIR/knob``, ``DIR/planners``: each an ordinary
-sweep, resumable with the same identities), and writes
+sweep, resumable with the same identities; with ``stored`` rows, ``uavsim pareto --others
+FILE``, the other planners' points are taken from runs already flown and only the knob's
+sweep flies), and writes
 
 - ``pareto.csv`` and ``pareto.md``: per arm (``efe, priority=rho`` or a planner) the
   median target hold and median mean idleness over the missions, each with its
