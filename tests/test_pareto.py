@@ -207,10 +207,14 @@ def test_failed_runs_are_said_on_stderr_even_when_quiet(
     ]
 
 
-def _stored_csv(path: Path, rows: list[tuple[str, int, float, float]]) -> Path:
+#: The columns of a results file that the trade-off reads.
+_COLUMNS = ("scenario", "seed", "planner", "target_hold_fraction", "mean_idleness_s")
+
+
+def _stored_csv(path: Path, rows: list[tuple[str, int, str, float, float]]) -> Path:
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["scenario", "seed", "planner", "target_hold_fraction", "mean_idleness_s"])
+        writer.writerow(_COLUMNS)
         writer.writerows(rows)
     return path
 
@@ -219,9 +223,8 @@ def test_the_others_can_come_from_runs_already_flown(tmp_path: Path) -> None:
     """``--others FILE``: the other planners' points are the medians of their stored rows of
     this mission and these seeds (other missions, seeds and planners in the file left out);
     only the knob flies."""
-    keys = ("scenario", "seed", "planner", "target_hold_fraction", "mean_idleness_s")
     rows = [
-        dict(zip(keys, values, strict=True))
+        dict(zip(_COLUMNS, values, strict=True))
         for values in [
             ("quick", "1", "cyclic", "0.2", "30.0"),
             ("missions/quick.toml", "2", "cyclic", "0.4", "34.0"),  # a file's stem: one
@@ -253,9 +256,7 @@ def test_the_others_can_come_from_runs_already_flown(tmp_path: Path) -> None:
 def test_stored_others_that_do_not_cover_the_curve_are_refused(
     tmp_path, capsys, argv, needle
 ) -> None:
-    stored = _stored_csv(tmp_path / "s.csv", [])
-    with stored.open("a", newline="") as fh:
-        csv.writer(fh).writerows([("quick", s, "cyclic", 0.1, 30.0) for s in (1, 2)])
+    stored = _stored_csv(tmp_path / "s.csv", [("quick", s, "cyclic", 0.1, 30.0) for s in (1, 2)])
     out = tmp_path / "p"
     base = ["pareto", "quick", "--out", str(out), "--others", str(stored)]
     code = main([*base, "--seeds", "1:2", "--planners", "cyclic", *argv])
