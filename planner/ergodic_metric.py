@@ -67,9 +67,11 @@ __all__ = [
 ]
 
 #: Modes per axis of the ``ergodicity`` metric: the shortest wavelength,
-#: ``2 L / (K - 1)``, is then 101 m on the widest family map (960 m), about the smallest
-#: footprint diameter of the families (2 x 50 m on ``urban``): finer modes measure how
-#: the track itself is laid out rather than what a footprint around it covers.
+#: ``2 L / (K - 1)``, is then 101 m along ``patrol-wide``'s 960 m (chosen when it was the
+#: widest family map, against the smallest footprint diameter then, 2 x 50 m on
+#: ``urban``), 168 m along ``high-coarse``'s 1600 m: finer modes measure how the track
+#: itself is laid out rather than what a footprint around it covers. (On ``town-low``,
+#: footprints 60-90 m across, a 400 m side resolves 42 m.)
 DEFAULT_MODES = 20
 
 

@@ -91,6 +91,7 @@ def test_list_shows_every_registered_name_with_its_summary(
     from uavsim.models.quadrotor import VEHICLES
     from uavsim.planner.registry import PLANNERS, planner_summary, register_planner
     from uavsim.scenario import SCENARIOS
+    from uavsim.scenario.generate import FAMILIES
 
     class Still:
         """Hold position."""
@@ -106,9 +107,10 @@ def test_list_shows_every_registered_name_with_its_summary(
         table = json.loads(capsys.readouterr().out)
     finally:
         PLANNERS.unregister("still-test")
-    assert list(table) == ["scenarios", "planners", "controllers", "vehicles"]
+    assert list(table) == ["scenarios", "families", "planners", "controllers", "vehicles"]
     for kind, registry in (
         ("scenarios", SCENARIOS),
+        ("families", FAMILIES),
         ("controllers", CONTROLLERS),
         ("vehicles", VEHICLES),
     ):

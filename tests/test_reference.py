@@ -193,7 +193,7 @@ def test_every_documented_key_is_accepted_by_the_reader() -> None:
     """A document that sets every documented key to its default reads back."""
     doc = _minimal()
     for table in scenario_tables():
-        if table.qualifier or table.path.startswith("controller"):
+        if table.qualifier or table.path.startswith(("controller", "generate")):
             continue
         for key in table.keys:
             if key.value is NO_VALUE or key.value is None or key.default == "required":
@@ -216,6 +216,29 @@ def test_every_documented_key_is_accepted_by_the_reader() -> None:
     doc["controller"] = {"pid": {"gains": {k.key: k.value for k in pid.keys}}}
     scenario = scenario_from_dict(doc)
     assert scenario.planner.options["n_headings"] == 16
+
+
+def test_every_documented_generate_key_is_accepted_by_the_family_reader() -> None:
+    """A family's ``[generate]`` with every documented key at its default reads back as
+    the defaults, and the documented tables are exactly the reader's."""
+    from uavsim.scenario.generate import GenerateSpec
+
+    tables = [t for t in scenario_tables() if t.path.startswith("generate.")]
+    assert [t.header for t in tables] == [
+        "[generate.agents]",
+        "[generate.targets]",
+        "[generate.occluders]",
+    ]
+    table = {
+        t.path.split(".")[1]: {
+            k.key: list(k.value) if isinstance(k.value, tuple) else k.value for k in t.keys
+        }
+        for t in tables
+    }
+    assert GenerateSpec.from_table(table) == GenerateSpec()
+    # and a documented key set off its default is read as that value
+    table["targets"]["moving_fraction"] = 0.9
+    assert GenerateSpec.from_table(table).targets.moving_fraction == 0.9
 
 
 def test_allowed_names_come_from_the_registries() -> None:

@@ -26,6 +26,11 @@ from uavsim.experiments.goal import read_results
 from uavsim.planner.registry import PLANNERS
 
 ROOT = Path(__file__).resolve().parent.parent
+#: each stored file and the sweep spec that flies it
+SPECS = {
+    ROOT / "docs" / "data" / "evaluation.csv": ROOT / "uavsim/experiments/specs/evaluation.toml",
+    ROOT / "docs" / "data" / "tuning.csv": ROOT / "uavsim/experiments/specs/tuning.toml",
+}
 #: each stored file and the seeds it holds
 DATA = {
     ROOT / "docs" / "data" / "evaluation.csv": range(1, 31),
@@ -70,6 +75,21 @@ def test_every_family_and_planner_has_each_seed_once(path: Path) -> None:
         by_family.setdefault(scenario, set()).add(arm)
     assert len(by_family) == 7
     assert all(planners == builtin for planners in by_family.values())
+
+
+@pytest.mark.parametrize("path", list(SPECS), ids=lambda p: p.name)
+def test_the_shipped_spec_is_the_stored_datas_product(path: Path) -> None:
+    """``uavsim sweep`` of the shipped spec flies exactly the (family, seed, planner) rows
+    the stored file holds: the docs' command reproduces the data, no more and no less."""
+    from uavsim.experiments.sweep.spec import load_sweep_spec
+
+    spec = load_sweep_spec(SPECS[path])
+    planned = set()
+    for job in spec.jobs():
+        values = dict(job.values)
+        planned.add((Path(str(values["family"])).stem, int(values["seed"]), values["planner"]))
+    stored = {(r["scenario"], int(r["seed"]), r["planner"]) for r in read_results([path])}
+    assert planned == stored
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)

@@ -43,8 +43,9 @@ the first move of the best branch; next tick it plans again (receding horizon).
 
 The weights are the planner's one priority knob ``rho`` (``priority``): ``w_E = 2(1 - rho)``
 on the epistemic and horizon values (coverage), ``w_P = 2 rho`` on the pragmatic value
-(targets); ``rho = 1/2`` is the unweighted sum, and the default ``rho = 0.7`` (chosen on
-the tuning missions: :class:`~uavsim.planner.efe.EfeOptions`) leans to the targets.
+(targets); ``rho = 1/2`` is the unweighted sum, and the default ``rho = 0.9`` (chosen on
+the tuning missions with the idleness budget, :mod:`uavsim.planner.efe.budget`, which
+scales it tick by tick: :class:`~uavsim.planner.efe.EfeOptions`) leans to the targets.
 
 Adaptations. Every later footprint is taken at the current belief's ages (the few
 seconds a step takes are not added to ``tau``: the planner does not know the vehicles'

@@ -76,7 +76,7 @@ from uavsim.errors import UavsimError  # noqa: E402
 #: (command, module, one-line help). ``bench`` and ``reference`` have their own kinds.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("run", "uavsim.cli.run", "fly a scenario and write its run folder"),
-    ("list", "uavsim.cli.listing", "list scenarios, planners, controllers and vehicles"),
+    ("list", "uavsim.cli.listing", "list scenarios, families, planners, controllers and vehicles"),
     ("reference", "uavsim.cli.reference", "print the scenario or sweep file format (Markdown)"),
     ("bench", "uavsim.cli.bench", "time the planner, the physics or the start-up (medians)"),
     ("tune", "uavsim.cli.tune", "fly standard manoeuvres, report controller figures"),

@@ -1,7 +1,8 @@
 """``uavsim list [KIND]``: the names a scenario or option accepts, from the registries.
 
-Scenarios, planners, controllers and vehicles, each name with its one-line summary
-(and where it comes from when it is not built in: a plug-in's distribution, or code).
+Scenarios, scenario families, planners, controllers and vehicles, each name with its
+one-line summary (and where it comes from when it is not built in: a plug-in's
+distribution, or code).
 """
 
 from __future__ import annotations
@@ -18,6 +19,12 @@ def _scenarios() -> list[tuple[str, str, str]]:
     from uavsim.scenario import SCENARIOS
 
     return [(n, SCENARIOS.entry(n).summary, SCENARIOS.entry(n).source) for n in SCENARIOS]
+
+
+def _families() -> list[tuple[str, str, str]]:
+    from uavsim.scenario.generate import FAMILIES
+
+    return [(n, FAMILIES.entry(n).summary, FAMILIES.entry(n).source) for n in FAMILIES]
 
 
 def _planners() -> list[tuple[str, str, str]]:
@@ -41,6 +48,7 @@ def _vehicles() -> list[tuple[str, str, str]]:
 #: kind -> the ``(name, summary, source)`` of every registered name, in registry order.
 KINDS: dict[str, Callable[[], list[tuple[str, str, str]]]] = {
     "scenarios": _scenarios,
+    "families": _families,
     "planners": _planners,
     "controllers": _controllers,
     "vehicles": _vehicles,
@@ -54,7 +62,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         nargs="?",
         choices=tuple(KINDS),
         default=None,
-        help="only this kind (default: all four)",
+        help="only this kind (default: all five)",
     )
     add_json(parser)
 

@@ -16,7 +16,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     """Options of ``uavsim pareto``."""
     parser.add_argument(
         "mission",
-        help="a scenario family (`uavsim list scenarios`; each seed draws a mission) or a "
+        help="a scenario family (`uavsim list families`; each seed draws a mission) or a "
         "built-in scenario or TOML file (each seed moves the noise and gusts)",
     )
     parser.add_argument(

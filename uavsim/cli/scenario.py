@@ -15,11 +15,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     gen = sub.add_parser(
         "generate",
         help="draw a mission of a scenario family and print or write it, resolved",
-        description="Draw the mission of a family (paper-random, patrol-wide, urban, or a "
-        "family file with a [generate] table) for a seed; the resolved scenario flies "
-        "with `uavsim run FILE`.",
+        description="Draw the mission of a family (a built-in one, `uavsim list families`, "
+        "or a family file with a [generate] table) for a seed; the resolved scenario "
+        "flies with `uavsim run FILE`.",
     )
-    gen.add_argument("family", help="built-in family name or family file")
+    gen.add_argument("family", help="built-in family name (`uavsim list families`) or family file")
     gen.add_argument("--seed", type=int, default=1, help="seed of the draw and the run (1)")
     gen.add_argument("--out", type=Path, default=None, help="write to this file (default: stdout)")
     gen.add_argument("--overwrite", action="store_true", help="replace an existing --out file")

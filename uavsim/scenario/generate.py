@@ -98,13 +98,7 @@ def _check_share(name: str, value: float) -> None:
 
 @dataclass(frozen=True)
 class AgentDraw:
-    """How the team is drawn (``[generate.agents]``).
-
-    Attributes
-    ----------
-    vehicle, controller : str
-        Vehicle preset and tracking controller of every agent.
-    """
+    """How the team is drawn (``[generate.agents]``)."""
 
     #: Inclusive range of the number of agents [-], ``1 <= lo <= hi``.
     count: tuple[int, int] = (1, 1)
@@ -114,7 +108,9 @@ class AgentDraw:
     margin_m: float = 20.0
     #: Least distance between two starts [m].
     min_spacing_m: float = 40.0
+    #: Vehicle preset of every agent (`uavsim list vehicles`).
     vehicle: str = "recon"
+    #: Tracking controller of every agent (`uavsim list controllers`).
     controller: str = "pid"
 
     def __post_init__(self) -> None:

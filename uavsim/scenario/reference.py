@@ -302,6 +302,8 @@ def _allowed_names() -> dict[tuple[str, str], Callable[[], Sequence[str]]]:
         ("MapSpec", "topology"): lambda: TOPOLOGIES,
         ("AgentSpec", "vehicle"): lambda: _builtin(VEHICLES),
         ("AgentSpec", "controller"): lambda: _builtin(CONTROLLERS),
+        ("AgentDraw", "vehicle"): lambda: _builtin(VEHICLES),
+        ("AgentDraw", "controller"): lambda: _builtin(CONTROLLERS),
         ("PlannerSpec", "name"): lambda: _builtin(PLANNERS),
         ("PlannerSpec", "likelihood"): lambda: LIKELIHOODS,
         ("PlannerSpec", "tick_policy"): lambda: TICK_POLICIES,
@@ -545,7 +547,33 @@ def scenario_tables() -> list[TableDoc]:
                 for t in option_tables
             )
     out.extend(_controller_tables(allowed))
+    out.extend(_generate_tables(allowed))
     return out
+
+
+def _generate_tables(
+    allowed: Mapping[tuple[str, str], Callable[[], Sequence[str]]],
+) -> list[TableDoc]:
+    """``[generate.agents]``, ``[generate.targets]``, ``[generate.occluders]``: the tables
+    of a scenario family (a scenario file with a ``[generate]`` table, without agents,
+    targets or occluders), from :class:`uavsim.scenario.generate.GenerateSpec`."""
+    from uavsim.scenario.generate import GenerateSpec
+
+    hints = typing.get_type_hints(GenerateSpec)
+    family = (
+        " A table of a scenario family only (a scenario file with a `[generate]` table "
+        "and no `[[agents]]`, `[[targets]]` or `[[occluders]]`: each seed draws them); "
+        "optional, every key has a default."
+    )
+    return [
+        TableDoc(
+            header=f"[generate.{f.name}]",
+            path=f"generate.{f.name}",
+            summary=_summary(hints[f.name]) + family,
+            keys=tuple(_keys(hints[f.name], allowed)),
+        )
+        for f in dataclasses.fields(GenerateSpec)
+    ]
 
 
 def key_index(tables: Sequence[TableDoc] | None = None) -> dict[str, KeyDoc]:

@@ -116,7 +116,7 @@ class AgentSpec:
     #: Vehicle preset, a name of :data:`uavsim.models.quadrotor.VEHICLES` (``"recon"``,
     #: ``"cf2x"``).
     vehicle: str = "recon"
-    #: Tracking controller, a name of :data:`uavsim.control.base.CONTROLLERS` (``"pid"``,
+    #: Tracking controller, a name of :data:`uavsim.control.registry.CONTROLLERS` (``"pid"``,
     #: ``"lqr"``).
     controller: str = "pid"
     #: Pre-programmed waypoints [m], inside the map, visited in order before the planner takes over
@@ -289,9 +289,10 @@ class MetricsParams:
     hold_belief: float = 0.3
     #: Rate of the full-grid samples of the Brier score [Hz].
     sample_hz: float = 1.0
-    #: Cosine modes per axis of ``ergodicity`` [-], ``>= 1``; with the default 20 the shortest
-    #: wavelength resolved on the widest family map (960 m) is about the smallest footprint
-    #: diameter of the families (100 m).
+    #: Cosine modes per axis of ``ergodicity`` [-], ``>= 1``; the shortest wavelength resolved
+    #: along a side of length ``L`` is ``2 L / (modes - 1)``: with the default 20, about 100 m
+    #: on a 960 m side (``patrol-wide``, whose footprints are 120-160 m across), 170 m on
+    #: ``high-coarse``'s 1600 m (footprints of 400-500 m).
     ergodicity_modes: int = DEFAULT_MODES
 
     def __post_init__(self) -> None:

@@ -28,8 +28,9 @@ SWEEP_KEYS: tuple[tuple[str, str, str, str], ...] = (
         "The swept keys. Every combination of their values is one run (the last key "
         "varies fastest). A value is an array (one run per element), a range string "
         '`"start:stop[:step]"` (inclusive, step 1 by default; integers when all are '
-        "whole) or a single value. `scenario` is required: built-in scenario names or "
-        "scenario files.",
+        "whole) or a single value. One of `scenario` (built-in scenario names or scenario "
+        "files) and `family` (built-in scenario families, `uavsim list families`, or "
+        "family files: each seed draws a mission) is required, not both.",
     ),
     (
         "[set]",
