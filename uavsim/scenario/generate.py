@@ -108,9 +108,9 @@ class AgentDraw:
     margin_m: float = 20.0
     #: Least distance between two starts [m].
     min_spacing_m: float = 40.0
-    #: Vehicle preset of every agent (`uavsim list vehicles`).
+    #: Vehicle preset of every agent (``uavsim list vehicles``).
     vehicle: str = "recon"
-    #: Tracking controller of every agent (`uavsim list controllers`).
+    #: Tracking controller of every agent (``uavsim list controllers``).
     controller: str = "pid"
 
     def __post_init__(self) -> None:
