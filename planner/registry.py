@@ -99,7 +99,9 @@ def register_planner(
     name : str
         The planner's name.
     factory : callable
-        ``factory(**options) -> Planner`` (e.g. the planner class).
+        ``factory(**options) -> Planner`` (e.g. the planner class); with an options
+        dataclass (``options``, or the factory's ``Options``) it is called as
+        ``factory(instance)``, the validated instance its one argument.
     summary : str
         One line for ``uavsim list`` (default: the first line of the factory's
         docstring).
