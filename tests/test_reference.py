@@ -220,7 +220,8 @@ def test_every_documented_key_is_accepted_by_the_reader() -> None:
 
 def test_every_documented_generate_key_is_accepted_by_the_family_reader() -> None:
     """A family's ``[generate]`` with every documented key at its default reads back as
-    the defaults, and the documented tables are exactly the reader's."""
+    the defaults (the family reader refuses a key it does not know), and its three tables
+    are documented."""
     from uavsim.scenario.generate import GenerateSpec
 
     tables = [t for t in scenario_tables() if t.path.startswith("generate.")]

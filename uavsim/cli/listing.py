@@ -10,39 +10,48 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uavsim.cli._options import add_json
+
+if TYPE_CHECKING:  # the registry module is imported only when a kind is listed
+    from uavsim.models.registry import Registry
+
+
+def _entries(registry: Registry[Any]) -> list[tuple[str, str, str]]:
+    """``(name, summary, source)`` of every name of a registry, in its order."""
+    return [(n, registry.entry(n).summary, registry.entry(n).source) for n in registry]
 
 
 def _scenarios() -> list[tuple[str, str, str]]:
     from uavsim.scenario import SCENARIOS
 
-    return [(n, SCENARIOS.entry(n).summary, SCENARIOS.entry(n).source) for n in SCENARIOS]
+    return _entries(SCENARIOS)
 
 
 def _families() -> list[tuple[str, str, str]]:
     from uavsim.scenario.generate import FAMILIES
 
-    return [(n, FAMILIES.entry(n).summary, FAMILIES.entry(n).source) for n in FAMILIES]
+    return _entries(FAMILIES)
 
 
 def _planners() -> list[tuple[str, str, str]]:
     from uavsim.planner.registry import PLANNERS, planner_summary
 
+    # a planner's summary may come from its factory's docstring, not the registry entry
     return [(n, planner_summary(n), PLANNERS.entry(n).source) for n in PLANNERS]
 
 
 def _controllers() -> list[tuple[str, str, str]]:
     from uavsim.control.registry import CONTROLLERS
 
-    return [(n, CONTROLLERS.entry(n).summary, CONTROLLERS.entry(n).source) for n in CONTROLLERS]
+    return _entries(CONTROLLERS)
 
 
 def _vehicles() -> list[tuple[str, str, str]]:
     from uavsim.models.quadrotor import VEHICLES
 
-    return [(n, VEHICLES.entry(n).summary, VEHICLES.entry(n).source) for n in VEHICLES]
+    return _entries(VEHICLES)
 
 
 #: kind -> the ``(name, summary, source)`` of every registered name, in registry order.

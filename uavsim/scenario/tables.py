@@ -290,9 +290,8 @@ class MetricsParams:
     #: Rate of the full-grid samples of the Brier score [Hz].
     sample_hz: float = 1.0
     #: Cosine modes per axis of ``ergodicity`` [-], ``>= 1``; the shortest wavelength resolved
-    #: along a side of length ``L`` is ``2 L / (modes - 1)``: with the default 20, about 100 m
-    #: on a 960 m side (``patrol-wide``, whose footprints are 120-160 m across), 170 m on
-    #: ``high-coarse``'s 1600 m (footprints of 400-500 m).
+    #: along a side of length ``L`` is ``2 L / (modes - 1)`` (the default's choice:
+    #: :data:`uavsim.planner.ergodic_metric.DEFAULT_MODES`).
     ergodicity_modes: int = DEFAULT_MODES
 
     def __post_init__(self) -> None:
