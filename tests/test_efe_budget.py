@@ -126,7 +126,7 @@ def test_the_shadows_idleness_is_the_cyclic_patrols_own() -> None:
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf"), True, "1"])
 def test_bad_budgets_are_refused_and_false_is_none(bad) -> None:
-    assert EfePlanner().budget is not None  # the default spends the knob within 1.05
+    assert EfePlanner().budget is not None  # the default spends the knob within its budget
     assert EfePlanner(budget=False).budget is None
     with pytest.raises(ValueError, match=r"^idleness_budget: must be a finite number > 0"):
         EfePlanner(idleness_budget=bad)

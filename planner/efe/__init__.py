@@ -146,7 +146,7 @@ rule the mean idleness fell by 10-20 %, to about that of the cyclic patrol;
 (the horizon then outweighs the preference for targets). A sum over all goals instead
 of the best one pulls the agent to the centroid of the value and parks it there (tried
 and discarded).
-With ``horizon_density`` (an option, off by default) ``V(g)`` is instead the mean staleness
+With ``horizon_density`` (on by default; off, the sum above) ``V(g)`` is instead the mean staleness
 of the map's land in the footprint at ``g`` times a whole footprint's samples, so that a
 footprint over the map's edge is not worth less for its part off the map
 (:mod:`uavsim.planner.efe.horizon`).

@@ -6,15 +6,16 @@ never seen), times this agent's share of it (a soft nearest-agent split over the
 discounted by the distance from the policy's nadir ``exp(-d(x_u, g) / L)``; the term is
 ``max_g`` of that (module docstring of :mod:`uavsim.planner.efe`, "Horizon").
 
-With ``horizon_density`` (off by default) a goal is worth the *mean* staleness of the map's
-land its footprint would see, times a whole footprint's samples: ``V(g) N / N_g``, ``N_g``
-the lattice samples of ``g``'s disc that lie on the map and ``N`` those of a disc wholly on
-it. Summed, a footprint over the map's edge or corner sees fewer cells and is worth less
-than one inside over land as stale, so the edge is the land left longest: in the default
-flights of tuning mission 1001 of ``paper-random``, ``urban`` and ``strip``, 95-100 % of the
-land never seen (17 %, 14 % and 8 % of the map) lies within half a radius of the map's edge.
-By density the edge's land is worth going to as soon as it is the stalest; what a look
-there gathers (fewer cells) is still the first move's information gain, unchanged.
+With ``horizon_density`` (on by default) a goal is worth instead the *mean* staleness of
+the map's land its footprint would see, times a whole footprint's samples: ``V(g) N /
+N_g``, ``N_g`` the lattice samples of ``g``'s disc that lie on the map and ``N`` those of a
+disc wholly on it. Summed, a footprint over the map's edge or corner sees fewer cells and is
+worth less than one inside over land as stale, so the edge is the land left longest: in the
+flights by the sum (the default until the density's pilot within the budget) of tuning
+mission 1001 of ``paper-random``, ``urban`` and ``strip``, 95-100 % of the land never seen
+(17 %, 14 % and 8 % of the map) lies within half a radius of the map's edge. By density the
+edge's land is worth going to as soon as it is the stalest; what a look there gathers (fewer
+cells) is still the first move's information gain, unchanged.
 
 :func:`future_value_numpy` is the oracle of :func:`future_value_compiled`.
 """

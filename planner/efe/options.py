@@ -44,8 +44,9 @@ class EfeOptions:
     horizon_memory_s: float = 60.0
     #: ``True``: a far footprint is worth the mean staleness of the map's land it would see times
     #: a whole footprint's area, so a footprint over the map's edge or corner is worth as much as
-    #: one inside over land as stale; ``False`` (the default): the staleness summed over that land.
-    horizon_density: bool = False
+    #: one inside over land as stale (the default); ``False``: the staleness summed over that
+    #: land.
+    horizon_density: bool = True
     # chosen with the idleness budget on the tuning missions (seeds 1001-1004 of the seven
     # families, depth 3): 0.9 within a budget of 1.05 met the goal's means on four families
     # (patrol-wide, town-low, high-coarse, wide-team), 0.85 on three and 1 on two (at a
@@ -70,11 +71,15 @@ class EfeOptions:
     #: ``False``: no idleness budget, the priority at every tick (with ``priority`` 0.7, the
     #: previous default).
     budget: bool = True
+    # 1.075 with horizon_density, chosen on all ten tuning missions (seeds 1001-1010, paired
+    # intervals): it meets the goal on the same four families as 1.05 with the sum and is
+    # as near or nearer it on the other three; 1.05 and 1.1 with density met three;
+    # docs/explanation/efe.md, "Density within the budget"
     #: ``beta``, the idleness budget [-], ``> 0``: the priority is spent on targets only while
     #: the map's mean idleness is within ``beta`` times that of a shadow of the cyclic patrol
     #: at that time, and falls to 0 (coverage) by ``beta + 0.1``
     #: (:mod:`uavsim.planner.efe.budget`).
-    idleness_budget: float = 1.05
+    idleness_budget: float = 1.075
     #: ``H``, the moves of a plan [-], ``>= 1``; 1 is the one-step rule.
     depth: int = 3
     #: Branches kept at each depth of the search [-], ``>= 1``.
