@@ -6,6 +6,7 @@ edges, the same visibility counts and clearances, the same waypoints over a miss
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -199,14 +200,14 @@ def test_lattice_cache_does_not_grow_with_a_wavering_radius() -> None:
 
 
 def _fly_compiled_and_numpy(
-    grid: Grid, pos: np.ndarray, radius: float, separation: float, ticks: int
+    grid: Grid, pos: np.ndarray, radius: float, separation: float, ticks: int, **options: Any
 ) -> tuple[EfePlanner, np.ndarray]:
     """A team at ``pos`` planned by the compiled planner and by the numpy oracle for
-    ``ticks`` ticks (moving at most 6 m a tick): the same waypoints at every tick. The
-    compiled planner and the team's last positions."""
+    ``ticks`` ticks (moving at most 6 m a tick), ``options`` the planners' options: the same
+    waypoints at every tick. The compiled planner and the team's last positions."""
     from team import Team
 
-    fast, slow = EfePlanner(), EfePlanner()
+    fast, slow = EfePlanner(**options), EfePlanner(**options)
     slow.compiled = False
     teams = [Team(grid, p, len(pos), min_separation_m=separation) for p in (fast, slow)]
     for _ in range(ticks):
@@ -282,12 +283,14 @@ def test_agents_of_other_radii_in_one_view_get_their_own_cached_terms() -> None:
     planner.compiled = True
 
 
-def test_a_map_too_narrow_for_a_horizon_goal_flies_the_same_both_ways() -> None:
+@pytest.mark.parametrize("density", [True, False])
+def test_a_map_too_narrow_for_a_horizon_goal_flies_the_same_both_ways(density: bool) -> None:
     """On a one-row map the horizon's coarse lattice has no goal: the term is 0, and the
-    numpy oracle flies the compiled planner's waypoints (it used to fail on the empty
-    maximum)."""
+    numpy oracle flies the compiled planner's waypoints, by density (the default) and by
+    the sum (they used to fail on the empty maximum: the oracle's, then the density's
+    scale)."""
     grid = Grid(rows=1, cols=120, cell_m=1.0)
     start = np.array([[10.0, 0.5], [90.0, 0.5]])
-    fast, pos = _fly_compiled_and_numpy(grid, start, 12.0, 4.0, 6)
+    fast, pos = _fly_compiled_and_numpy(grid, start, 12.0, 4.0, 6, horizon_density=density)
     nadirs = grid.clip_xy(pos[0] + fast.policies(6.0))
     assert np.all(fast.future_value(nadirs, 12.0, pos[0], fast.now) == 0.0)

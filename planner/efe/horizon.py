@@ -94,7 +94,8 @@ def whole_disc_scale(shape: tuple[int, int], reach: int) -> np.ndarray:
     goal's disc on it, shape ``shape`` [-] (read-only; cached: it depends on the map's
     geometry alone, not on the tick)."""
     inside = disc_sum(np.ones(shape), reach)
-    scale = inside.max() / inside
+    # a map narrower than the lattice's first row or column has no goal to scale
+    scale = inside.max() / inside if inside.size else inside
     scale.flags.writeable = False
     return scale
 
