@@ -68,8 +68,8 @@ class EfeOptions:
     #: The tour of the habit: ``"partition"`` (a tile per agent) or ``"cyclic"`` (one tour; the
     #: names of :data:`uavsim.planner.efe.habit.TOURS`).
     habit_tour: str = "partition"
-    #: ``False``: no idleness budget, the priority at every tick (with ``priority`` 0.7, the
-    #: previous default).
+    #: ``False``: no idleness budget, the priority at every tick (with ``priority`` 0.7 and
+    #: ``horizon_density`` false, the default before the budget).
     budget: bool = True
     # 1.075 with horizon_density, chosen on all ten tuning missions (seeds 1001-1010, paired
     # intervals): it meets the goal on the same four families as 1.05 with the sum and is
